@@ -1,0 +1,1 @@
+"""Amplitude design, servo and CAN calibration, feedback-gain tuning."""

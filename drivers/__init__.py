@@ -1,0 +1,1 @@
+"""Hardware protocols: LX-224HV bus servos, MIT-protocol CAN actuators, serial IMUs."""

@@ -1,0 +1,1 @@
+"""One module per ``gaitd`` verb; see ``firmware_host.cli``."""

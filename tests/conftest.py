@@ -1,0 +1,70 @@
+"""Suite-wide fixtures: every test must leave no thread, pty, socket or child behind."""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+_LEAK_GRACE_S = 2.0
+
+
+def _tracked_fds() -> set[str]:
+    """Open descriptors of this process that a test could leak: ptys, sockets, CAN."""
+    tracked: set[str] = set()
+    fd_dir = Path("/proc/self/fd")
+    for entry in fd_dir.iterdir():
+        try:
+            target = str(entry.readlink())
+        except OSError:
+            continue
+        if target.startswith(("/dev/pts/", "/dev/ptmx", "socket:")):
+            tracked.add(f"{entry.name}->{target}")
+    return tracked
+
+
+def _children() -> set[int]:
+    pid = os.getpid()
+    children: set[int] = set()
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            text = (task / "children").read_text()
+        except OSError:
+            continue
+        children.update(int(p) for p in text.split())
+    return children
+
+
+def _threads() -> set[threading.Thread]:
+    return {t for t in threading.enumerate() if t.is_alive()}
+
+
+@pytest.fixture(autouse=True)
+def no_leaks(request: pytest.FixtureRequest) -> Iterator[None]:
+    """Fail a test that leaves a pty, socket, child process or Python thread behind."""
+    if request.node.get_closest_marker("allow_leaks"):
+        yield
+        return
+    fds, children, threads = _tracked_fds(), _children(), _threads()
+    yield
+    deadline = time.monotonic() + _LEAK_GRACE_S
+    while True:
+        new_fds = _tracked_fds() - fds
+        new_children = _children() - children
+        new_threads = _threads() - threads
+        if not (new_fds or new_children or new_threads) or time.monotonic() > deadline:
+            break
+        time.sleep(0.02)
+    leaks = []
+    if new_fds:
+        leaks.append(f"descriptors {sorted(new_fds)}")
+    if new_children:
+        leaks.append(f"child processes {sorted(new_children)}")
+    if new_threads:
+        leaks.append(f"threads {sorted(t.name for t in new_threads)}")
+    if leaks:
+        pytest.fail("test left behind: " + "; ".join(leaks), pytrace=False)
