@@ -1,0 +1,266 @@
+"""Load and validate a TOML robot description (DESIGN §4).
+
+Every problem is a :class:`~firmware_host.description.reader.ConfigError` naming the file,
+the key and what is allowed; a description that loads is internally consistent (joints
+name existing legs and buses, device ids are unique per bus, limits contain the neutral).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import replace
+from importlib import resources
+from pathlib import Path
+
+from firmware_host.description.model import (
+    BusDescription,
+    FaultPolicy,
+    FeedbackDescription,
+    ImuDescription,
+    JointDescription,
+    LegDescription,
+    RealtimeDescription,
+    RecordingDescription,
+    RobotDescription,
+    ZenohDescription,
+)
+from firmware_host.description.reader import ConfigError, TableReader
+
+SHIPPED_ROBOTS = ("hexapod", "quadruped")
+_ROLES = ("hip", "thigh", "knee", "ankle")
+_MIT_MODELS = ("AK80-6", "AK80-9", "AK10-9", "AK70-10", "MiniCheetah")
+
+
+def shipped_description_path(robot: str) -> Path:
+    """Path of a description shipped as package data (``hexapod`` or ``quadruped``)."""
+    if robot not in SHIPPED_ROBOTS:
+        raise ValueError(f"unknown robot {robot!r}; shipped: {', '.join(SHIPPED_ROBOTS)}")
+    return Path(str(resources.files("firmware_host.robots") / f"{robot}.toml"))
+
+
+def load_description(path: str | Path) -> RobotDescription:
+    """Read and validate the description at ``path``."""
+    file = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as err:
+        raise ConfigError(file, "", f"cannot read the file: {err.strerror}") from err
+    return parse_description(text, file)
+
+
+def parse_description(text: str, file: str = "<description>") -> RobotDescription:
+    """Validate the TOML ``text``; ``file`` names it in error messages."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(file, "", f"not valid TOML: {err}") from err
+    root = TableReader(data, file)
+    robot = root.table("robot")
+    robot_id = robot.string("id")
+    if not robot_id or not all(c.isalnum() or c in "-_" for c in robot_id):
+        raise robot.error("id", f"{robot_id!r} must be non-empty letters, digits, '-' or '_'")
+    kind = robot.string("kind", choices=("hexapod", "quadruped"))
+    rate_hz = robot.number("rate_hz", lo=1.0, hi=2000.0)
+    default_gait = robot.string("default_gait")
+    standup = robot.number("standup_seconds", 2.0, lo=0.1, hi=60.0)
+    robot.finish()
+
+    legs = tuple(_leg(r) for r in root.tables("legs"))
+    _unique(root, "legs", [leg.name for leg in legs])
+    buses = tuple(_bus(name, r) for name, r in root.named_tables("buses").items())
+    joints = tuple(_joint(r, legs, buses) for r in root.tables("joints"))
+    _unique(root, "joints", [j.name for j in joints])
+    for bus in buses:
+        ids = [j.device_id for j in joints if j.bus == bus.name]
+        dupes = sorted({i for i in ids if ids.count(i) > 1})
+        if dupes:
+            raise ConfigError(file, f"buses.{bus.name}", f"device id {dupes[0]} is used twice")
+    for leg in legs:
+        if not any(j.leg == leg.name and j.role == "thigh" for j in joints):
+            raise ConfigError(file, "joints", f"leg {leg.name!r} has no joint with role 'thigh'")
+
+    imu = _imu(root.table("imu")) if root.has("imu") else None
+    feedback = (
+        tuple((gait, _feedback(r)) for gait, r in root.named_tables("feedback").items())
+        if root.has("feedback")
+        else ()
+    )
+    description = RobotDescription(
+        robot_id=robot_id,
+        kind=kind,  # type: ignore[arg-type]
+        rate_hz=rate_hz,
+        default_gait=default_gait,
+        standup_seconds=standup,
+        legs=legs,
+        joints=joints,
+        buses=buses,
+        imu=imu,
+        feedback=feedback,
+        faults=_faults(root.table("faults", {})),
+        realtime=_realtime(root.table("realtime", {})),
+        zenoh=_zenoh(root.table("zenoh", {})),
+        recording=_recording(root.table("recording", {})),
+        source=file,
+        text=text,
+    )
+    root.finish()
+    return description
+
+
+def _unique(root: TableReader, key: str, names: list[str]) -> None:
+    dupes = sorted({n for n in names if names.count(n) > 1})
+    if dupes:
+        raise root.error(key, f"name {dupes[0]!r} is used twice")
+
+
+def _leg(r: TableReader) -> LegDescription:
+    leg = LegDescription(
+        name=r.string("name"),
+        side=r.string("side", choices=("left", "right")),  # type: ignore[arg-type]
+        position=r.string("position", choices=("front", "middle", "rear")),  # type: ignore[arg-type]
+    )
+    r.finish()
+    return leg
+
+
+def _bus(name: str, r: TableReader) -> BusDescription:
+    kind = r.string("type", choices=("lx224", "mit_can"))
+    if kind == "lx224":
+        bus = BusDescription(
+            name=name,
+            type="lx224",
+            port=r.string("port"),
+            baud=r.integer("baud", 115200, lo=1200, hi=3_000_000),
+            echo=r.string("echo", "auto", choices=("auto", "on", "off")),  # type: ignore[arg-type]
+        )
+    else:
+        bus = BusDescription(
+            name=name,
+            type="mit_can",
+            interface=r.string("interface", "socketcan"),
+            channel=r.string("channel"),
+            bitrate=r.integer("bitrate", 1_000_000, lo=10_000, hi=1_000_000),
+        )
+    r.finish()
+    return bus
+
+
+def _joint(
+    r: TableReader, legs: tuple[LegDescription, ...], buses: tuple[BusDescription, ...]
+) -> JointDescription:
+    leg_names = [leg.name for leg in legs]
+    bus_by_name = {b.name: b for b in buses}
+    name = r.string("name")
+    leg = r.string("leg", choices=leg_names)
+    role = r.string("role", choices=_ROLES)
+    bus_name = r.string("bus", choices=list(bus_by_name))
+    bus = bus_by_name[bus_name]
+    id_hi = 253 if bus.type == "lx224" else 127
+    device_id = r.integer("id", lo=0 if bus.type == "lx224" else 1, hi=id_hi)
+    lower = r.number("lower", lo=-4 * math.pi, hi=4 * math.pi)
+    upper = r.number("upper", lo=-4 * math.pi, hi=4 * math.pi)
+    if lower >= upper:
+        raise r.error("upper", f"must be greater than lower ({lower})")
+    neutral = r.number("neutral", lo=lower, hi=upper)
+    direction = r.number("direction", 1.0)
+    if direction not in (-1.0, 1.0):
+        raise r.error("direction", f"{direction!r} is not one of: 1, -1")
+    sign = r.integer("sign", 1, lo=-1, hi=1)
+    if sign == 0:
+        raise r.error("sign", "0 is not one of: 1, -1")
+    joint = JointDescription(
+        name=name,
+        leg=leg,
+        role=role,  # type: ignore[arg-type]
+        bus=bus_name,
+        device_id=device_id,
+        neutral=neutral,
+        direction=direction,
+        scale=r.number("scale", 1.0, lo=0.0, hi=10.0),
+        lower=lower,
+        upper=upper,
+        max_speed=r.number("max_speed", lo=0.01, hi=100.0),
+        sign=sign,
+    )
+    if bus.type == "lx224":
+        joint = replace(joint, center_units=r.integer("center_units", 500, lo=0, hi=1000))
+    else:
+        joint = replace(
+            joint,
+            motor_model=r.string("motor_model", "AK80-9", choices=_MIT_MODELS),
+            kp=r.number("kp", lo=0.0, hi=500.0),
+            kd=r.number("kd", lo=0.0, hi=5.0),
+            zero_offset=r.number("zero_offset", 0.0, lo=-4 * math.pi, hi=4 * math.pi),
+            reply_length=r.integer("reply_length", 8, lo=6, hi=8),
+        )
+        if joint.reply_length == 7:
+            raise r.error("reply_length", "7 is not one of: 6, 8")
+    r.finish()
+    return joint
+
+
+def _imu(r: TableReader) -> ImuDescription:
+    imu = ImuDescription(
+        protocol=r.string("protocol", choices=("witmotion", "bno08x-rvc")),  # type: ignore[arg-type]
+        port=r.string("port"),
+        baud=r.integer("baud", 115200, lo=1200, hi=3_000_000),
+        mounting=tuple(r.numbers("mounting", 3, [0.0, 0.0, 0.0])),  # type: ignore[arg-type]
+        stale_after=r.number("stale_after", 0.1, lo=0.001, hi=10.0),
+    )
+    r.finish()
+    return imu
+
+
+def _feedback(r: TableReader) -> FeedbackDescription:
+    gains = FeedbackDescription(
+        kp=r.number("kp", lo=-100.0, hi=100.0),
+        kr=r.number("kr", lo=-100.0, hi=100.0),
+        ky=r.number("ky", lo=-100.0, hi=100.0),
+    )
+    r.finish()
+    return gains
+
+
+def _faults(r: TableReader) -> FaultPolicy:
+    policy = FaultPolicy(
+        silent_ticks_to_estop=r.integer("silent_ticks_to_estop", 5, lo=1, hi=1000),
+        estop_action=r.string("estop_action", "hold", choices=("hold", "unload")),  # type: ignore[arg-type]
+        overrun_burst=r.integer("overrun_burst", 5, lo=1, hi=10_000),
+    )
+    r.finish()
+    return policy
+
+
+def _realtime(r: TableReader) -> RealtimeDescription:
+    priority = r.integer("priority", 0, lo=0, hi=99)
+    rt = RealtimeDescription(
+        priority=priority or None,
+        lock_memory=r.boolean("lock_memory", True),
+        freeze_gc=r.boolean("freeze_gc", True),
+    )
+    r.finish()
+    return rt
+
+
+def _zenoh(r: TableReader) -> ZenohDescription:
+    z = ZenohDescription(
+        mode=r.string("mode", "peer", choices=("peer", "client")),  # type: ignore[arg-type]
+        listen=tuple(r.strings("listen", ["tcp/127.0.0.1:7447"])),
+        connect=tuple(r.strings("connect", [])),
+        config_file=r.string("config_file", ""),
+        prefix=r.string("prefix", "gaitd"),
+    )
+    r.finish()
+    return z
+
+
+def _recording(r: TableReader) -> RecordingDescription:
+    rec = RecordingDescription(
+        enabled=r.boolean("enabled", True),
+        directory=r.string("directory", "/var/lib/gaitd/recordings"),
+        rotate_megabytes=r.number("rotate_megabytes", 256.0, lo=1.0, hi=1e6),
+        rotate_minutes=r.number("rotate_minutes", 30.0, lo=0.1, hi=1e5),
+    )
+    r.finish()
+    return rec

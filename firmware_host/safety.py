@@ -1,0 +1,64 @@
+"""The safety stage after the controller (DESIGN §2 step 4, §6).
+
+No command sequence, configuration or input may make a joint target leave its limits or
+become NaN. This stage is the last word on that: whatever the controller or a ramp
+produced, the targets it returns are finite, inside ``[lower, upper]`` and no farther from
+the previous target than ``max_speed · dt``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class SafetyStage:
+    """NaN guard, joint-limit clamp and per-joint slew limit, in that order.
+
+    Arrays are per joint, shape ``(n_joints,)``, in joint radians.
+    """
+
+    def __init__(
+        self, lower: FloatArray, upper: FloatArray, max_speed: FloatArray, initial: FloatArray
+    ) -> None:
+        if not (
+            np.all(np.isfinite(lower)) and np.all(np.isfinite(upper)) and np.all(lower < upper)
+        ):
+            raise ValueError("joint limits must be finite with lower < upper")
+        if not np.all(max_speed > 0):
+            raise ValueError("max_speed must be positive for every joint")
+        self._lower = np.asarray(lower, dtype=float)
+        self._upper = np.asarray(upper, dtype=float)
+        self._max_speed = np.asarray(max_speed, dtype=float)
+        self._last = np.clip(np.nan_to_num(initial, nan=0.0), self._lower, self._upper)
+        self.nan_replaced = 0  # targets the NaN guard had to replace (since start)
+        self.clamped = 0  # targets clipped to a joint limit
+        self.slew_limited = 0  # targets held back by the slew limit
+
+    @property
+    def last(self) -> FloatArray:
+        """The targets most recently let through (a copy)."""
+        return self._last.copy()
+
+    def reset(self, position: FloatArray) -> None:
+        """Restart from measured positions (after init or an estop clear); NaN keeps the old."""
+        fresh = np.where(np.isfinite(position), position, self._last)
+        self._last = np.clip(fresh, self._lower, self._upper)
+
+    def apply(self, target: FloatArray, dt: float) -> FloatArray:
+        """Return safe targets for this tick; ``dt`` is the real elapsed time [s]."""
+        bad = ~np.isfinite(target)
+        if bad.any():
+            self.nan_replaced += int(bad.sum())
+            target = np.where(bad, self._last, target)
+        clipped = np.clip(target, self._lower, self._upper)
+        self.clamped += int(np.count_nonzero(clipped != target))
+        step = self._max_speed * (dt if math.isfinite(dt) and dt > 0.0 else 0.0)
+        limited = np.clip(clipped, self._last - step, self._last + step)
+        self.slew_limited += int(np.count_nonzero(limited != clipped))
+        self._last = limited
+        return limited.copy()
