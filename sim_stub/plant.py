@@ -90,7 +90,9 @@ def foot_position(leg: LegGeometry, q: FloatArray) -> tuple[float, float, float]
         tibia_out = lift + ankle  # tibia tilt from vertical, outward
         reach = coxa + femur * math.cos(femur_up) + tibia * math.sin(tibia_out)
         z = femur * math.sin(femur_up) - tibia * math.cos(tibia_out)
-        heading = leg.mount_yaw - leg.side * swing
+        # The joint turns the leg counter-clockwise by q − neutral = side·swing (the right
+        # side is mirrored by its direction), which moves the foot backward on both sides.
+        heading = leg.mount_yaw + leg.side * swing
         return (
             leg.mount[0] + reach * math.cos(heading),
             leg.mount[1] + reach * math.sin(heading),

@@ -1,0 +1,1 @@
+"""Robot descriptions shipped as package data (hexapod.toml, quadruped.toml)."""
