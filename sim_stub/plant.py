@@ -182,13 +182,15 @@ class KinematicPlant:
             [self._terrain.height(self._x + c * fx - s * fy) for fx, fy, _ in feet[stance]]
         )
         px, py, pz = feet[stance].T
-        # world z of a body point ≈ z + pz − pitch·px + roll·py   (pitch > 0: nose down)
+        # world z of a body point ≈ z + pz − tan(pitch)·px + tan(roll)·py (pitch > 0: nose
+        # down); fitting tangents makes a uniform slope come out at its exact angle.
         a = np.column_stack([np.ones_like(px), -px, py])
         b = ground - pz
         if np.linalg.matrix_rank(a) == 3:
-            z, pitch, roll = np.linalg.lstsq(a, b, rcond=None)[0]
+            z, tan_pitch, tan_roll = np.linalg.lstsq(a, b, rcond=None)[0]
+            pitch, roll = math.atan(tan_pitch), math.atan(tan_roll)
         else:
             # Two feet (trot, gallop) or one: keep the angles the line does not fix.
-            z = float(np.mean(b + px * self._pitch - py * self._roll))
             pitch, roll = self._pitch, self._roll
+            z = float(np.mean(b + px * math.tan(pitch) - py * math.tan(roll)))
         self._z, self._pitch, self._roll = float(z), float(pitch), float(roll)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -116,7 +117,9 @@ BROKEN = [
 
 
 @pytest.mark.parametrize(("edit", "key", "words"), BROKEN, ids=[b[1] or "toml" for b in BROKEN])
-def test_broken_description_names_key_and_allowed_values(edit, key, words) -> None:  # type: ignore[no-untyped-def]
+def test_broken_description_names_key_and_allowed_values(
+    edit: Callable[[str], str], key: str, words: str
+) -> None:
     with pytest.raises(ConfigError) as info:
         parse_description(edit(HEXAPOD), "my_robot.toml")
     message = str(info.value)
