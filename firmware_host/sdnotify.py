@@ -41,24 +41,37 @@ class Notifier:
     Args:
         address: the ``$NOTIFY_SOCKET`` value (``/path`` or ``@abstract``), or None (or
             empty) when not running under systemd.
+        watchdog_interval_s: seconds between ``WATCHDOG=1`` pings (see
+            :func:`watchdog_interval`), or None when systemd expects none.
 
     Raises:
-        ValueError: ``address`` is neither an absolute path nor an ``@`` name.
+        ValueError: ``address`` is neither an absolute path nor an ``@`` name, or the
+            interval is not positive.
     """
 
-    def __init__(self, address: str | None) -> None:
+    def __init__(self, address: str | None, watchdog_interval_s: float | None = None) -> None:
+        if watchdog_interval_s is not None and not watchdog_interval_s > 0:
+            raise ValueError(
+                f"watchdog interval must be positive seconds, got {watchdog_interval_s!r}"
+            )
         self._address = _parse_address(address) if address else None
         self._sock: socket.socket | None = None
         if self._address is not None:
             self._sock = socket.socket(
                 socket.AF_UNIX, socket.SOCK_DGRAM | socket.SOCK_CLOEXEC | socket.SOCK_NONBLOCK
             )
+        self.watchdog_interval_s = watchdog_interval_s
         self.error: OSError | None = None
 
     @classmethod
-    def from_environ(cls, environ: Mapping[str, str] = os.environ) -> Notifier:
-        """The notifier for ``$NOTIFY_SOCKET`` in ``environ`` (a no-op one when unset)."""
-        return cls(environ.get("NOTIFY_SOCKET"))
+    def from_environment(cls, environ: Mapping[str, str] = os.environ) -> Notifier:
+        """The notifier systemd set up for this process: ``$NOTIFY_SOCKET`` and the
+        watchdog of :func:`watchdog_interval`; a no-op one outside systemd.
+
+        Raises:
+            ValueError: a malformed ``$NOTIFY_SOCKET``, ``$WATCHDOG_USEC`` or ``$WATCHDOG_PID``.
+        """
+        return cls(environ.get("NOTIFY_SOCKET"), watchdog_interval(environ))
 
     @property
     def enabled(self) -> bool:
@@ -157,32 +170,29 @@ class Watchdog:
     """Sends ``WATCHDOG=1`` from the control loop, only when a ping is due.
 
     Args:
-        notifier: where to send.
-        interval_s: seconds between pings (from :func:`watchdog_interval`), or None for
-            no watchdog.
+        notifier: where to send; its ``watchdog_interval_s`` sets the cadence (None: the
+            watchdog is off and :meth:`tick` never sends).
     """
 
-    def __init__(self, notifier: Notifier, interval_s: float | None) -> None:
-        if interval_s is not None and not interval_s > 0:
-            raise ValueError(f"watchdog interval must be positive seconds, got {interval_s!r}")
+    def __init__(self, notifier: Notifier) -> None:
         self._notifier = notifier
-        self._interval_ns = None if interval_s is None else round(interval_s * 1e9)
-        self._last_ns: int | None = None
+        self._interval_s = notifier.watchdog_interval_s
+        self._last_s: float | None = None
 
     @property
     def enabled(self) -> bool:
         """True when pings are expected and there is a socket to send them to."""
-        return self._interval_ns is not None and self._notifier.enabled
+        return self._interval_s is not None and self._notifier.enabled
 
-    def tick(self, now_ns: int) -> bool:
-        """Call once per tick with the tick's wake time (CLOCK_MONOTONIC ns); True if a
+    def tick(self, now_s: float) -> bool:
+        """Call once per tick with the tick's wake time (CLOCK_MONOTONIC, s); True if a
         ping was sent. The first call pings; a failed send is retried on the next tick."""
-        if self._interval_ns is None:
+        if self._interval_s is None:
             return False
-        last = self._last_ns
-        if last is not None and now_ns - last < self._interval_ns:
+        last = self._last_s
+        if last is not None and now_s - last < self._interval_s:
             return False
         if not self._notifier.watchdog():
             return False
-        self._last_ns = now_ns
+        self._last_s = now_s
         return True

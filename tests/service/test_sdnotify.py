@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import math
 import os
 import random
 import shutil
@@ -62,22 +63,23 @@ def receiver(request: pytest.FixtureRequest, short_dir: Path) -> Iterator[Receiv
 
 
 def test_outside_systemd_every_call_is_a_no_op() -> None:
-    with Notifier.from_environ({}) as notifier:
+    with Notifier.from_environment({}) as notifier:
         assert not notifier.enabled
+        assert notifier.watchdog_interval_s is None
         assert not notifier.ready("up")
         assert not notifier.status("walking")
         assert not notifier.watchdog()
         assert not notifier.stopping()
         assert notifier.error is None
         assert watchdog_interval({}) is None
-        watchdog = Watchdog(notifier, None)
+        watchdog = Watchdog(notifier)
         assert not watchdog.enabled
-        assert not any(watchdog.tick(k * 4_000_000) for k in range(10))
+        assert not any(watchdog.tick(k * 0.004) for k in range(10))
     assert not Notifier("").enabled
 
 
 def test_messages_arrive_as_sd_notify_datagrams(receiver: Receiver) -> None:
-    with Notifier.from_environ({"NOTIFY_SOCKET": receiver.address}) as notifier:
+    with Notifier.from_environment({"NOTIFY_SOCKET": receiver.address}) as notifier:
         assert notifier.enabled
         assert notifier.ready("hardware up")
         assert notifier.watchdog()
@@ -106,8 +108,9 @@ def test_ready_then_pings_at_least_twice_per_watchdog_sec(receiver: Receiver) ->
     period_ns = 4_000_000  # 250 Hz over 30 s of loop time, with lateness and overruns
     pings_ns: list[int] = []
     arrived: list[bytes] = []
-    with Notifier.from_environ(env) as notifier:
-        watchdog = Watchdog(notifier, interval)
+    with Notifier.from_environment(env) as notifier:
+        assert notifier.watchdog_interval_s == interval
+        watchdog = Watchdog(notifier)
         assert notifier.ready("up")
         arrived += receiver.drain()
         k = 0
@@ -116,7 +119,7 @@ def test_ready_then_pings_at_least_twice_per_watchdog_sec(receiver: Receiver) ->
             k += 1 + (rng.random() < 0.01) * rng.randrange(1, 20)
             wake = k * period_ns + int(rng.expovariate(1 / 200e3))
             first_wake = wake if first_wake is None else first_wake
-            if watchdog.tick(wake):
+            if watchdog.tick(wake / 1e9):
                 pings_ns.append(wake)
                 arrived += receiver.drain()
     assert arrived[0] == b"READY=1\nSTATUS=up"
@@ -132,14 +135,14 @@ def test_pings_from_a_real_deadline_loop_keep_the_cadence(receiver: Receiver) ->
     watchdog_sec = 1.2
     env = {"NOTIFY_SOCKET": receiver.address, "WATCHDOG_USEC": str(int(watchdog_sec * 1e6))}
     arrivals: list[tuple[int, bytes]] = []
-    with Notifier.from_environ(env) as notifier:
-        watchdog = Watchdog(notifier, watchdog_interval(env))
+    with Notifier.from_environment(env) as notifier:
+        watchdog = Watchdog(notifier)
         notifier.ready()
         clock = DeadlineClock(0.01)
         start = clock.wait()
         tick = start
         while tick.wake_ns - start.wake_ns < 1.5e9:
-            watchdog.tick(tick.wake_ns)
+            watchdog.tick(tick.wake_ns / 1e9)
             arrivals += [(time.monotonic_ns(), m) for m in receiver.drain()]
             tick = clock.wait()
     assert arrivals[0][1] == b"READY=1"
@@ -156,11 +159,11 @@ def test_a_watchdog_meant_for_another_process_is_off(receiver: Receiver) -> None
     }
     assert watchdog_interval(env) is None
     assert watchdog_interval(env, pid=os.getpid() + 1) == pytest.approx(1 / 3)
-    with Notifier.from_environ(env) as notifier:
-        watchdog = Watchdog(notifier, watchdog_interval(env))
+    with Notifier.from_environment(env) as notifier:
+        watchdog = Watchdog(notifier)
         assert notifier.ready()
         assert not watchdog.enabled
-        assert not any(watchdog.tick(k * 100_000_000) for k in range(30))
+        assert not any(watchdog.tick(k * 0.1) for k in range(30))
     assert receiver.drain() == [b"READY=1"]
 
 
@@ -178,6 +181,8 @@ def test_a_malformed_watchdog_environment_is_a_clear_error(
 ) -> None:
     with pytest.raises(ValueError, match=message):
         watchdog_interval(env)
+    with pytest.raises(ValueError, match=message):
+        Notifier.from_environment({"NOTIFY_SOCKET": "@gaitd-unused", **env})
 
 
 @pytest.mark.parametrize("address", ["relative/notify", "vsock:2:1234"])
@@ -186,10 +191,10 @@ def test_an_unsupported_notify_socket_is_a_clear_error(address: str) -> None:
         Notifier(address)
 
 
-@pytest.mark.parametrize("interval", [0.0, -1.0])
+@pytest.mark.parametrize("interval", [0.0, -1.0, math.nan])
 def test_a_bad_watchdog_interval_is_refused(interval: float) -> None:
-    with Notifier(None) as notifier, pytest.raises(ValueError, match="positive seconds"):
-        Watchdog(notifier, interval)
+    with pytest.raises(ValueError, match="watchdog interval must be positive seconds"):
+        Notifier("@gaitd-unused", interval)
 
 
 def test_a_missing_listener_is_a_status_not_an_exception(short_dir: Path) -> None:
@@ -209,18 +214,18 @@ def test_a_missing_listener_is_a_status_not_an_exception(short_dir: Path) -> Non
 def test_a_full_socket_never_blocks_the_loop_and_the_ping_is_retried(
     receiver: Receiver,
 ) -> None:
-    with Notifier(receiver.address) as notifier:
-        watchdog = Watchdog(notifier, 1.0)
+    with Notifier(receiver.address, watchdog_interval_s=1.0) as notifier:
+        watchdog = Watchdog(notifier)
         started = time.monotonic()
         sent = [notifier.status(f"filler {i}") for i in range(200)]
         assert time.monotonic() - started < 5.0  # a blocking send would hang here
         assert sent[0] and not sent[-1]
         assert isinstance(notifier.error, BlockingIOError)
-        assert not watchdog.tick(1_000)  # due, but the queue is full
+        assert not watchdog.tick(100.000)  # due, but the queue is full
         receiver.drain()
-        assert watchdog.tick(2_000)  # retried on the very next tick, not an interval later
+        assert watchdog.tick(100.004)  # retried on the very next tick, not an interval later
         assert receiver.drain() == [b"WATCHDOG=1"]
-        assert not watchdog.tick(3_000)
+        assert not watchdog.tick(100.008)
 
 
 def test_close_is_idempotent_and_later_sends_are_no_ops(receiver: Receiver) -> None:
