@@ -1,0 +1,255 @@
+"""Per-motor and per-bus bookkeeping of an MIT CAN bus, and the health it reports.
+
+Faults in the control tick are status values, never exceptions (STYLE §7): the trackers
+count what went wrong and :class:`DriverHealth` is the snapshot the fault policy reads.
+
+Reply accounting (the firmware sends one reply per accepted frame, mit-can.md §1, but the
+reply names no request, so the driver judges by arrival):
+
+- *missed*: a collect found no reply from the motor since the previous burst, so its
+  state is a tick old or older;
+- *late*: a collect found more than one reply from the motor; the extra ones answered
+  older bursts that had missed their own collect;
+- *responding*: the motor has answered within the last :data:`SILENT_LIMIT` collects.
+
+Bus-level faults come from error frames (classes of Linux ``can/error.h``, mit-can.md §3)
+and from failed ``send``/``recv`` calls (ENOBUFS when the transmit queue is full).
+"""
+
+from __future__ import annotations
+
+import errno
+import math
+from dataclasses import dataclass
+
+import can
+
+from drivers.mit_can.codec import P_BITS, T_BITS, V_BITS, error_name
+from drivers.mit_can.models import MotorJoint
+
+SILENT_LIMIT = 3  # collects without any reply before a motor counts as not responding
+
+# Error-frame classes (arbitration_id bits) and controller states (data[1]), can/error.h.
+CAN_ERR_CRTL = 0x004
+CAN_ERR_ACK = 0x020
+CAN_ERR_BUSOFF = 0x040
+CAN_ERR_RESTARTED = 0x100
+CAN_ERR_CRTL_PASSIVE = 0x10 | 0x20  # RX passive | TX passive
+CAN_ERR_CRTL_ACTIVE = 0x40
+
+
+@dataclass(frozen=True)
+class MotorHealth:
+    """One motor's status; ``temperature`` [°C] and faults need 8-byte replies.
+
+    ``last_reply`` is the ``now`` [s] of the collect that brought the latest reply.
+    """
+
+    name: str
+    can_id: int
+    responding: bool
+    missed: int
+    late: int
+    consecutive_silent: int
+    malformed: int
+    error_code: int
+    fault: str | None
+    temperature: int | None
+    last_reply: float | None
+
+
+@dataclass(frozen=True)
+class BusHealth:
+    """The bus's status; counters only grow, flags follow the latest error frames."""
+
+    error_frames: int
+    bus_off: bool
+    bus_off_events: int
+    error_passive: bool
+    ack_errors: int
+    send_errors: int  # failed sends, the ENOBUFS ones included
+    enobufs: int
+    recv_errors: int
+    foreign_frames: int  # frames that are no reply from this driver's motors
+    last_error: str | None  # text of the latest transport exception
+
+
+@dataclass(frozen=True)
+class DriverHealth:
+    """Snapshot of one driver (one bus) for the fault policy."""
+
+    name: str
+    motors: tuple[MotorHealth, ...]
+    bus: BusHealth
+
+    @property
+    def ok(self) -> bool:
+        """Every motor responding without a fault, and the bus not off."""
+        return not self.bus.bus_off and all(m.responding and m.fault is None for m in self.motors)
+
+
+class MotorTrack:
+    """Latest state of one motor in joint units, unwrapped, plus its reply counters."""
+
+    __slots__ = (
+        "_a_p",
+        "_a_t",
+        "_a_v",
+        "_b_p",
+        "_b_t",
+        "_b_v",
+        "_code",
+        "_raw",
+        "consecutive_silent",
+        "error_code",
+        "expecting",
+        "joint",
+        "last_reply",
+        "late",
+        "malformed",
+        "missed",
+        "position",
+        "replies_this_collect",
+        "temperature",
+        "torque",
+        "velocity",
+    )
+
+    def __init__(self, joint: MotorJoint) -> None:
+        self.joint = joint
+        lim, s = joint.motor_limits, joint.sign
+        # joint value = code · a + b for each field (codec.uint_to_float, then the sign).
+        self._a_p = s * 2 * lim.p_max / ((1 << P_BITS) - 1)
+        self._b_p = joint.zero_offset - s * lim.p_max
+        self._a_v = s * 2 * lim.v_max / ((1 << V_BITS) - 1)
+        self._b_v = -s * lim.v_max
+        self._a_t = s * 2 * lim.t_max / ((1 << T_BITS) - 1)
+        self._b_t = -s * lim.t_max
+        self.position = math.nan
+        self.velocity = math.nan
+        self.torque = math.nan
+        self.temperature: int | None = None
+        self.error_code = 0
+        self.last_reply: float | None = None
+        self.missed = 0
+        self.late = 0
+        self.malformed = 0
+        self.consecutive_silent = 0
+        self.replies_this_collect = 0
+        self.expecting = False  # a command went out since the last collect
+        self._raw = 0  # last raw 16-bit position code
+        self._code: int | None = None  # unwrapped position code
+
+    def forget_position(self) -> None:
+        """Restart unwrapping, e.g. after the motor's zero moved."""
+        self._code = None
+        self.position = math.nan
+
+    def on_reply(self, data: bytearray | bytes, now: float) -> bool:
+        """Take one reply frame; ``False`` (and counted) if its length is not configured."""
+        if len(data) != self.joint.reply_length:
+            self.malformed += 1
+            return False
+        raw = (data[1] << 8) | data[2]
+        if self._code is None:
+            self._code = raw
+        else:
+            self._code += ((raw - self._raw + 0x8000) & 0xFFFF) - 0x8000
+        self._raw = raw
+        self.position = self._code * self._a_p + self._b_p
+        self.velocity = ((data[3] << 4) | (data[4] >> 4)) * self._a_v + self._b_v
+        self.torque = (((data[4] & 0xF) << 8) | data[5]) * self._a_t + self._b_t
+        if len(data) == 8:
+            self.temperature = data[6]
+            self.error_code = data[7]
+        self.last_reply = now
+        self.replies_this_collect += 1
+        return True
+
+    def close_collect(self) -> None:
+        """Book the collect that just ended (DESIGN §2 step 1)."""
+        n = self.replies_this_collect
+        if n == 0:
+            self.consecutive_silent += 1
+            if self.expecting:
+                self.missed += 1
+        else:
+            self.consecutive_silent = 0
+            self.late += n - 1
+        self.replies_this_collect = 0
+        self.expecting = False
+
+    def snapshot(self) -> MotorHealth:
+        return MotorHealth(
+            name=self.joint.name,
+            can_id=self.joint.can_id,
+            responding=self.last_reply is not None and self.consecutive_silent < SILENT_LIMIT,
+            missed=self.missed,
+            late=self.late,
+            consecutive_silent=self.consecutive_silent,
+            malformed=self.malformed,
+            error_code=self.error_code,
+            fault=None if self.error_code == 0 else error_name(self.error_code),
+            temperature=self.temperature,
+            last_reply=self.last_reply,
+        )
+
+
+class BusTrack:
+    """Error frames and transport failures of one bus."""
+
+    def __init__(self) -> None:
+        self.error_frames = 0
+        self.bus_off = False
+        self.bus_off_events = 0
+        self.error_passive = False
+        self.ack_errors = 0
+        self.send_errors = 0
+        self.enobufs = 0
+        self.recv_errors = 0
+        self.foreign_frames = 0
+        self.last_error: str | None = None
+
+    def on_error_frame(self, msg: can.Message) -> None:
+        """Classify an error frame by its class bits (``arbitration_id``) and data[1]."""
+        self.error_frames += 1
+        classes = msg.arbitration_id
+        if classes & CAN_ERR_BUSOFF:
+            if not self.bus_off:
+                self.bus_off_events += 1
+            self.bus_off = True
+        if classes & CAN_ERR_RESTARTED:
+            self.bus_off = False
+            self.error_passive = False
+        if classes & CAN_ERR_ACK:
+            self.ack_errors += 1
+        if classes & CAN_ERR_CRTL and len(msg.data) > 1:
+            state = msg.data[1]
+            if state & CAN_ERR_CRTL_PASSIVE:
+                self.error_passive = True
+            elif state & CAN_ERR_CRTL_ACTIVE:
+                self.error_passive = False
+
+    def on_send_error(self, err: can.CanError) -> None:
+        self.send_errors += 1
+        if err.error_code == errno.ENOBUFS:
+            self.enobufs += 1
+        self.last_error = str(err)
+
+    def on_recv_error(self, err: can.CanError) -> None:
+        self.recv_errors += 1
+        self.last_error = str(err)
+
+    def snapshot(self) -> BusHealth:
+        return BusHealth(
+            error_frames=self.error_frames,
+            bus_off=self.bus_off,
+            bus_off_events=self.bus_off_events,
+            error_passive=self.error_passive,
+            ack_errors=self.ack_errors,
+            send_errors=self.send_errors,
+            enobufs=self.enobufs,
+            recv_errors=self.recv_errors,
+            foreign_frames=self.foreign_frames,
+            last_error=self.last_error,
+        )
