@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import importlib.util
 import itertools
 import math
 import random
 import signal
+import subprocess
+import sys
 import time
 from collections.abc import Iterator
+from pathlib import Path
 from types import FrameType
 
 import pytest
@@ -209,3 +213,32 @@ def test_clock_and_stats_together_account_for_every_deadline() -> None:
     assert run.ticks + run.skipped == ticks[-1].index + 1
     assert run.overruns == clock.overruns
     assert run.lateness_max_us >= run.lateness_p99_us >= run.lateness_p50_us >= 0
+
+
+BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_loop_floor.py"
+
+
+def test_the_floor_benchmark_runs_quick_and_prints_every_rate() -> None:
+    result = subprocess.run(
+        [sys.executable, str(BENCH), "--quick"],
+        capture_output=True, text=True, timeout=60, check=False,
+    )
+    assert result.returncode == 0, result.stderr
+    rows = [line.split() for line in result.stdout.splitlines() if line.startswith("bare")]
+    assert [row[1] for row in rows] == ["100", "250", "500"]
+    for row in rows:
+        ticks, p50, p99, worst, overruns = (float(x) for x in row[2:7])
+        assert ticks > 0
+        assert 0 <= p50 <= p99 <= worst
+        assert overruns >= 0
+
+
+def test_the_floor_is_importable_for_the_service_benchmark() -> None:
+    spec = importlib.util.spec_from_file_location("bench_loop_floor", BENCH)
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    snap = bench.measure_floor(200.0, 0.2)
+    assert snap.ticks + snap.skipped >= 40  # every deadline of 0.2 s at 200 Hz
+    text = bench.table([("floor", 200.0, snap)])
+    assert text.splitlines()[1].split()[:2] == ["floor", "200"]
