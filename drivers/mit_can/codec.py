@@ -34,8 +34,8 @@ COMMAND_LENGTH = 8
 REPLY_LENGTHS = (6, 8)
 
 _SPECIAL_PREFIX = b"\xff" * 7
-# A command whose fields are all at their maximum would read as a special frame; its
-# torque code is lowered to this (one to three LSB, < 0.03 N·m for T_MAX = 18).
+# A command with every other field at its maximum and torque code 0xFFC–0xFFE would read
+# as a special frame; its torque code is lowered to this (1–3 LSB, < 0.03 N·m at T_MAX 18).
 _T_CODE_BELOW_SPECIAL = 0xFFB
 
 ERROR_NAMES: dict[int, str] = {
@@ -121,7 +121,7 @@ def pack_command_codes(p: int, v: int, kp: int, kd: int, t: int) -> bytes:
     If the result would be a special frame (every field at its maximum), the torque code
     is lowered so that the motor still reads it as a command.
     """
-    if p == 0xFFFF and v == kp == kd == 0xFFF and t >= 0xFFC:
+    if p == 0xFFFF and v == kp == kd == 0xFFF and 0xFFC <= t <= 0xFFE:
         t = _T_CODE_BELOW_SPECIAL
     return bytes(
         (
