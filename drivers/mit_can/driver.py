@@ -49,12 +49,13 @@ class _Encoder:
     limits, so even the firmware's truncation cannot put a target outside them.
     """
 
-    __slots__ = ("_kd", "_kp", "_p", "_t", "_v", "p_hi", "p_lo", "sign", "zero")
+    __slots__ = ("_kd", "_kp", "_p", "_t", "_v", "lower", "p_hi", "p_lo", "sign", "upper", "zero")
 
     def __init__(self, joint: MotorJoint) -> None:
         lim = joint.motor_limits
         self.sign = joint.sign
         self.zero = joint.zero_offset
+        self.lower, self.upper = joint.lower, joint.upper
         self._p = (lim.p_max, ((1 << P_BITS) - 1) / (2 * lim.p_max))
         self._v = (lim.v_max, ((1 << V_BITS) - 1) / (2 * lim.v_max))
         self._kp = (lim.kp_max, ((1 << KP_BITS) - 1) / lim.kp_max)
@@ -84,6 +85,7 @@ class _Encoder:
         ``kp`` [N·m/rad] / ``kd`` [N·m·s/rad] and feed-forward torque ``t`` [N·m]; all
         finite, gains ≥ 0. Velocity, torque and gains are clamped to the motor's ranges."""
         s = self.sign
+        q = min(max(q, self.lower), self.upper)  # keeps huge values finite in the scaling
         p_code = min(max(self._raw_p_code(q), self.p_lo), self.p_hi)
         v_max, kv = self._v
         v_code = int((min(max(s * v, -v_max), v_max) + v_max) * kv)
@@ -282,12 +284,11 @@ class MitCanDriver:
             msg = can.Message(
                 arbitration_id=track.joint.can_id, data=data, is_extended_id=False, check=False
             )
+            track.expecting = True  # a failed send leaves the state as stale as a lost reply
             try:
                 bus.send(msg, timeout=0)
             except can.CanError as err:
                 on_error(err)
-            else:
-                track.expecting = True
 
     def _drain(self, now: float) -> None:
         recv = self._bus.recv

@@ -6,8 +6,8 @@ count what went wrong and :class:`DriverHealth` is the snapshot the fault policy
 Reply accounting (the firmware sends one reply per accepted frame, mit-can.md §1, but the
 reply names no request, so the driver judges by arrival):
 
-- *missed*: a collect found no reply from the motor since the previous burst, so its
-  state is a tick old or older;
+- *missed*: a collect found no reply from the motor since the previous burst (sent, or
+  failed to send), so its state is a tick old or older;
 - *late*: a collect found more than one reply from the motor; the extra ones answered
   older bursts that had missed their own collect;
 - *responding*: the motor has answered within the last :data:`SILENT_LIMIT` collects.
@@ -136,7 +136,7 @@ class MotorTrack:
         self.malformed = 0
         self.consecutive_silent = 0
         self.replies_this_collect = 0
-        self.expecting = False  # a command went out since the last collect
+        self.expecting = False  # a command was sent (or tried) since the last collect
         self._raw = 0  # last raw 16-bit position code
         self._code: int | None = None  # unwrapped position code
 
