@@ -85,7 +85,7 @@ class SimImu:
         baud: int = 115200,
         mounting: MountingSpec = (0.0, 0.0, 0.0),
     ) -> None:
-        if protocol not in PROTOCOLS:
+        if not isinstance(protocol, str) or protocol not in PROTOCOLS:
             raise ValueError(
                 f"unknown IMU protocol {protocol!r}; choose one of {', '.join(PROTOCOLS)}"
             )

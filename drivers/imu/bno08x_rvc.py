@@ -152,7 +152,6 @@ def attitude(value: object) -> Euler | None:
 PROTOCOL = ImuProtocol(
     name="bno08x-rvc",
     baud_rates=(BAUD_RATE,),
-    frame_length=FRAME_LENGTH,
     parse=parse,
     attitude=attitude,
 )

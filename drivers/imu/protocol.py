@@ -42,6 +42,5 @@ class ImuProtocol:
 
     name: str
     baud_rates: tuple[int, ...]
-    frame_length: int
     parse: Callable[[bytes], tuple[Sequence[Any], bytes, ParseStats]]
     attitude: Callable[[Any], Euler | None]

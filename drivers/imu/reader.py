@@ -14,10 +14,10 @@ reads. Exceptions are for configuration (``ValueError``, before anything is open
 port that cannot be opened (:class:`DeviceNotAvailableError`) and use after ``close()``
 (:class:`DeviceIOError`).
 
-Times are the caller's monotonic clock in seconds: an attitude is stamped with the
-``now`` of the poll that received it, an upper bound on when the sensor measured it
-(the sensor's own latency and the wire time of a frame, 1.7 ms at 115200 baud for the
-19-byte RVC frame, come on top).
+Times are the caller's monotonic clock in seconds. An attitude is stamped with the
+``now`` of the poll that received it: the sensor measured it earlier, by up to one poll
+interval (one tick, when the service polls every tick) plus the wire time of the frame
+(1.7 ms for the 19-byte RVC frame at 115200 baud) plus the sensor's own latency.
 """
 
 from __future__ import annotations
@@ -84,7 +84,7 @@ class ImuReader:
     ) -> None:
         if not isinstance(url_or_path, str) or not url_or_path:
             raise ValueError(f"IMU port must be a device path or URL, got {url_or_path!r}")
-        if protocol not in PROTOCOLS:
+        if not isinstance(protocol, str) or protocol not in PROTOCOLS:
             raise ValueError(
                 f"unknown IMU protocol {protocol!r}; choose one of {', '.join(PROTOCOLS)}"
             )
@@ -94,7 +94,9 @@ class ImuReader:
                 f"{protocol} does not run at {baud!r} baud; supported: "
                 f"{', '.join(str(b) for b in spec.baud_rates)}"
             )
-        if not (isinstance(stale_after, int | float) and 0.0 < stale_after < math.inf):
+        if isinstance(stale_after, bool) or not (
+            isinstance(stale_after, int | float) and 0.0 < stale_after < math.inf
+        ):
             raise ValueError(
                 f"stale_after must be a positive number of seconds, got {stale_after!r}"
             )

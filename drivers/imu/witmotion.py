@@ -206,7 +206,6 @@ def attitude(value: object) -> Euler | None:
 PROTOCOL = ImuProtocol(
     name="witmotion",
     baud_rates=BAUD_RATES,
-    frame_length=FRAME_LENGTH,
     parse=parse,
     attitude=attitude,
 )

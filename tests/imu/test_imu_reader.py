@@ -194,6 +194,7 @@ def test_second_reader_on_the_same_port_is_refused(pty_pair: PtyPair, until: Unt
     ("kwargs", "message"),
     [
         ({"protocol": "nmea"}, "unknown IMU protocol 'nmea'"),
+        ({"protocol": ["witmotion"]}, "unknown IMU protocol"),
         ({"protocol": "witmotion", "baud": 12345}, "12345 baud"),
         ({"protocol": "bno08x-rvc", "baud": 9600}, "supported: 115200"),
         ({"baud": True}, "baud"),
@@ -204,6 +205,7 @@ def test_second_reader_on_the_same_port_is_refused(pty_pair: PtyPair, until: Unt
         ({"stale_after": math.inf}, "stale_after"),
         ({"stale_after": math.nan}, "stale_after"),
         ({"stale_after": "0.1"}, "stale_after"),
+        ({"stale_after": True}, "stale_after"),
     ],
 )
 def test_bad_configuration_is_refused_before_opening_anything(
