@@ -141,9 +141,20 @@ def _bus(name: str, r: TableReader) -> BusDescription:
             interface=r.string("interface", "socketcan"),
             channel=r.string("channel"),
             bitrate=r.integer("bitrate", 1_000_000, lo=10_000, hi=1_000_000),
+            options=_can_options(r.table("options", {})),
         )
     r.finish()
     return bus
+
+
+def _can_options(r: TableReader) -> tuple[tuple[str, str | int | bool], ...]:
+    """Extra keyword arguments for ``can.Bus`` (e.g. socketcand's ``host`` and ``port``)."""
+    options = []
+    for key in r.keys():
+        value = r.scalar(key)
+        options.append((key, value))
+    r.finish()
+    return tuple(options)
 
 
 def _joint(

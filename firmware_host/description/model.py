@@ -61,6 +61,7 @@ class BusDescription:
     interface: str = "socketcan"  # mit_can: python-can interface
     channel: str = ""  # mit_can: python-can channel
     bitrate: int = 1_000_000  # mit_can
+    options: tuple[tuple[str, str | int | bool], ...] = ()  # mit_can: more can.Bus kwargs
 
 
 @dataclass(frozen=True)

@@ -133,6 +133,16 @@ class TableReader:
             raise self.error(name, "must define at least one entry")
         return readers
 
+    def keys(self) -> list[str]:
+        return list(self._data)
+
+    def scalar(self, name: str) -> str | int | bool:
+        """A string, integer or boolean, whichever the file holds."""
+        value = self._raw(name, _MISSING)
+        if not isinstance(value, str | int | bool):
+            raise self.error(name, f"expected a string, integer or boolean, got {value!r}")
+        return value
+
     def finish(self) -> None:
         unknown = sorted(set(self._data) - self._seen)
         if unknown:

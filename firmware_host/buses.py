@@ -1,0 +1,139 @@
+"""Joint buses for the loop: each driver adapted to :class:`~firmware_host.hardware.JointBus`.
+
+``open_hardware`` turns a robot description into open, armed devices. Opening may block
+(MIT motors are armed with their safe enable sequence); after it returns, nothing here
+blocks until ``close``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import can
+import numpy as np
+import numpy.typing as npt
+
+from drivers.errors import DeviceError, DeviceNotAvailableError
+from drivers.imu.reader import ImuReader
+from drivers.mit_can.driver import MitCanDriver
+from drivers.mit_can.models import MotorJoint
+from firmware_host.description.model import BusDescription, JointDescription, RobotDescription
+from firmware_host.hardware import Hardware, JointBus
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class MitJointBus:
+    """MIT-protocol motors on one CAN bus (drivers.mit_can), armed at construction."""
+
+    def __init__(self, bus: BusDescription, joints: Sequence[tuple[int, JointDescription]],
+                 can_bus: can.BusABC, enable_timeout: float = 0.2) -> None:
+        self.name = bus.name
+        self.indices = np.array([i for i, _ in joints], dtype=np.intp)
+        self.joint_names = tuple(j.name for _, j in joints)
+        motors = [
+            MotorJoint(can_id=j.device_id, name=j.name, lower=j.lower, upper=j.upper,
+                       kp=j.kp, kd=j.kd, model=j.motor_model, sign=j.sign,
+                       zero_offset=j.zero_offset, reply_length=j.reply_length)
+            for _, j in joints
+        ]
+        self._lower = np.array([j.lower for _, j in joints])
+        self._upper = np.array([j.upper for _, j in joints])
+        self._can = can_bus
+        self.driver = MitCanDriver(can_bus, motors, name=bus.name)
+        self._zeros = np.zeros(len(motors))
+        self._limp = False
+        self.driver.enable(timeout=enable_timeout)
+
+    def collect(self, now: float) -> None:
+        self.driver.collect(now)
+
+    def write(self, position: FloatArray, velocity: FloatArray, now: float) -> None:
+        if self._limp:
+            self.write_passive(now)
+        else:
+            self.driver.send(position, velocity, now)
+
+    def write_passive(self, now: float) -> None:
+        hold = np.clip(np.nan_to_num(self.positions, nan=0.0), self._lower, self._upper)
+        if self._limp:
+            self.driver.send(hold, self._zeros, now, kp=0.0, kd=0.0)
+        else:
+            self.driver.send(hold, self._zeros, now)
+
+    def load(self) -> None:
+        self._limp = False
+
+    def unload(self) -> None:
+        self._limp = True
+
+    @property
+    def positions(self) -> FloatArray:
+        return self.driver.positions
+
+    def last_seen(self) -> FloatArray:
+        return np.array([
+            -np.inf if m.last_reply is None else m.last_reply for m in self.driver.health.motors
+        ])
+
+    def lost(self) -> list[str]:
+        health = self.driver.health
+        if health.bus.bus_off:
+            return [f"{m.name} (bus {self.name} off)" for m in health.motors]
+        return [m.name for m in health.motors if not m.responding]
+
+    def close(self) -> None:
+        try:
+            if self.driver.enabled:
+                self.driver.disable()
+        except DeviceError:
+            pass  # the motors' own CAN timeout disarms them when frames stop
+        finally:
+            self._can.shutdown()
+
+
+def _open_can(bus: BusDescription) -> can.BusABC:
+    kwargs: dict[str, Any] = dict(bus.options)
+    if bus.interface != "socketcand":
+        kwargs.setdefault("bitrate", bus.bitrate)
+    try:
+        return can.Bus(interface=bus.interface, channel=bus.channel, **kwargs)
+    except (can.CanError, OSError, ValueError) as err:
+        raise DeviceNotAvailableError(
+            f"bus {bus.name}: cannot open CAN {bus.interface}:{bus.channel}: {err}"
+        ) from err
+
+
+def open_hardware(description: RobotDescription) -> Hardware:
+    """Open every bus and the IMU of ``description``; close what was opened on failure."""
+    opened: list[JointBus] = []
+    imu: ImuReader | None = None
+    try:
+        for bus in description.buses:
+            joints = [(i, j) for i, j in enumerate(description.joints) if j.bus == bus.name]
+            if bus.type == "mit_can":
+                can_bus = _open_can(bus)
+                try:
+                    opened.append(MitJointBus(bus, joints, can_bus))
+                except BaseException:
+                    can_bus.shutdown()
+                    raise
+            else:
+                opened.append(_open_lx224(bus, joints, description.rate_hz))
+        if description.imu is not None:
+            d = description.imu
+            imu = ImuReader(d.port, protocol=d.protocol, baud=d.baud, mounting=d.mounting,
+                            stale_after=d.stale_after)
+        return Hardware(description, opened, imu)
+    except BaseException:
+        for joint_bus in opened:
+            joint_bus.close()
+        if imu is not None:
+            imu.close()
+        raise
+
+
+def _open_lx224(bus: BusDescription, joints: Sequence[tuple[int, JointDescription]],
+                rate_hz: float) -> JointBus:
+    raise NotImplementedError("LX-224HV buses arrive with drivers.lx224.bus")

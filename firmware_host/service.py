@@ -1,0 +1,268 @@
+"""The gaitd service loop: one tick as DESIGN §2 draws it, on one Python thread.
+
+``gaitd run`` and ``gaitd sim`` both build a :class:`Service` and call :meth:`Service.run`;
+they differ only in the :class:`~firmware_host.hardware.Hardware` they hand it.
+"""
+
+from __future__ import annotations
+
+import signal
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from types import FrameType
+
+import numpy as np
+
+from controllers.locomotion import Attitude, Command, Locomotion
+from firmware_host.clock import DeadlineClock, LoopStats, TickTiming
+from firmware_host.commanding import CommandRefused, Intent, apply_command
+from firmware_host.description.model import RobotDescription
+from firmware_host.hardware import Hardware
+from firmware_host.modes import DRIVEN_MODES, Event, Mode, next_mode
+from firmware_host.ramp import PoseRamp
+from firmware_host.safety import SafetyStage
+from firmware_host.sdnotify import Notifier, Watchdog
+from firmware_host.service_io import ServiceLinks
+
+# Shutdown (SIGTERM/SIGINT) walks the robot down: stop, stand, rest, unload. If that has
+# not finished after this long the joints are unloaded where they are.
+SHUTDOWN_TIMEOUT_S = 12.0
+
+
+@dataclass
+class RunSummary:
+    ticks: int = 0
+    overruns: int = 0
+    lateness_p99_us: float = 0.0
+    lateness_max_us: float = 0.0
+    faults: list[str] = field(default_factory=list)
+    final_mode: str = ""
+
+
+class Service:
+    """Owns the tick: collect, commands, control, safety, write, publish, notify."""
+
+    def __init__(self, description: RobotDescription, hardware: Hardware,
+                 locomotion: Locomotion, links: ServiceLinks,
+                 notifier: Notifier | None = None,
+                 log: Callable[[str, str], None] | None = None) -> None:
+        self.description = description
+        self.hardware = hardware
+        self.locomotion = locomotion
+        self.links = links
+        self.notifier = notifier or Notifier.from_environment()
+        self._watchdog = Watchdog(self.notifier)
+        self._log_sink = log
+        self.period = 1.0 / description.rate_hz
+        self.clock = DeadlineClock(self.period)
+        self.stats = LoopStats(self.period)
+        lower = np.array([j.lower for j in description.joints])
+        upper = np.array([j.upper for j in description.joints])
+        speed = np.array([j.max_speed for j in description.joints])
+        self.stand_pose = self._stand_pose()
+        self.rest_pose = np.clip(self.stand_pose, lower, upper)
+        self.safety = SafetyStage(lower, upper, speed, initial=self.stand_pose)
+        self.mode = Mode.INIT
+        self.intent = Intent(gait=description.default_gait)
+        self.tick = 0
+        self.t = 0.0
+        self.summary = RunSummary()
+        self._ramp: PoseRamp | None = None
+        self._init_since = 0.0
+        self._stopping_requested = False
+        self._shutdown_started: float | None = None
+        self._imu_was_stale = False
+
+    # ----------------------------------------------------------------- life cycle
+    def run(self, duration: float | None = None,
+            commands_at: dict[int, tuple[str, dict[str, object]]] | None = None) -> RunSummary:
+        """Run until a signal (or ``duration`` seconds), then walk the robot down and return.
+
+        ``commands_at`` maps tick numbers to ``(verb, args)`` applied as if an operator had
+        sent them (``gaitd sim --gait``); the link's commands arrive the same way.
+        """
+        previous = {s: signal.signal(s, self._on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+        try:
+            self.notifier.ready(f"mode {self.mode.value}")
+            start = time.monotonic()
+            while True:
+                timing = self.clock.wait()
+                if duration is not None and timing.wake_ns / 1e9 - start >= duration:
+                    self.request_shutdown()
+                scripted = (commands_at or {}).get(self.tick)
+                if scripted is not None:
+                    self._command(*scripted)
+                self._tick(timing)
+                work_ns = time.monotonic_ns() - timing.wake_ns
+                self.stats.record(timing, work_ns)
+                if self._shutdown_started is not None and self.mode in (Mode.UNLOADED, Mode.ESTOP):
+                    break
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+            self.notifier.stopping()
+            self.hardware.unload()
+            final = self.stats.summary()
+            self.summary.ticks = self.tick
+            self.summary.overruns = self.clock.overruns
+            self.summary.lateness_p99_us = final.lateness_p99_us
+            self.summary.lateness_max_us = final.lateness_max_us
+            self.summary.final_mode = self.mode.value
+        return self.summary
+
+    def request_shutdown(self) -> None:
+        if self._shutdown_started is None:
+            self._shutdown_started = self.t
+            self.notifier.status("stopping")
+            self._log("info", "shutdown requested: stop, stand, rest, unload")
+
+    def _on_signal(self, signum: int, frame: FrameType | None) -> None:
+        self.request_shutdown()
+
+    # ----------------------------------------------------------------- the tick
+    def _tick(self, timing: TickTiming) -> None:
+        now = timing.wake_ns / 1e9
+        dt = timing.dt_s
+        self.t += dt
+        self.hardware.collect(now)                                   # 1. collect
+        for command in self.links.poll_commands():                   # 2. commands
+            command.answer(*self._command(command.verb, command.args))
+        self._shutdown_step()
+        target, velocity = self._control(dt)                         # 3. control
+        safe = self.safety.apply(target, dt)                         # 4. safety
+        self._write(safe, velocity, now)                             # 5. write
+        self.links.publish(self, timing, safe)                       # 6. publish, record
+        self._watchdog.tick(now)                                     # 7. notify
+        self._apply_fault_policy()
+        self.tick += 1
+
+    def _control(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """Joint targets and velocity feed-forward for this tick, by mode."""
+        zero = np.zeros_like(self.stand_pose)
+        if self.mode is Mode.INIT:
+            if self.hardware.fresh_since(self._init_since):
+                start = self.hardware.positions
+                self.safety.reset(start)
+                self._ramp = PoseRamp(self.safety.last, self.stand_pose,
+                                      self.description.standup_seconds)
+                self._transition(Event.READY)
+                self.hardware.load()
+            return self.safety.last, zero
+        if self.mode in (Mode.STANDUP, Mode.REST) and self._ramp is not None:
+            pose = self._ramp.step(dt)
+            if self._ramp.done:
+                self._transition(Event.RAMP_DONE)
+            return pose, zero
+        if self.mode in (Mode.STAND, Mode.WALK, Mode.STOPPING):
+            walking = self.mode is Mode.WALK
+            out = self.locomotion.step(dt, self._controller_command(walking),
+                                       self.attitude())
+            if self.mode is Mode.STOPPING and self.locomotion.is_stopped:
+                self._transition(Event.STOPPED)
+            return out.position[0], out.velocity[0]
+        return self.safety.last, zero
+
+    def _controller_command(self, walking: bool) -> Command:
+        i = self.intent
+        return Command(gait=i.gait, speed=i.speed, amplitude=i.amplitude,
+                       heading=i.heading, walking=walking)
+
+    def attitude(self) -> Attitude | None:
+        reading = self.hardware.attitude()
+        stale = reading is None
+        if stale != self._imu_was_stale:
+            self._imu_was_stale = stale
+            self._log("warning" if stale else "info",
+                      "IMU stale: feedback off, walking on" if stale else "IMU back: feedback on")
+        return reading
+
+    def _write(self, safe: np.ndarray, velocity: np.ndarray, now: float) -> None:
+        if self.mode in DRIVEN_MODES or (
+            self.mode is Mode.ESTOP and self.description.faults.estop_action == "hold"
+        ):
+            gain = 1.0
+            if self.mode is Mode.STANDUP and self._ramp is not None:
+                gain = min(1.0, 0.2 + self._ramp_progress())
+            self.hardware.write(safe, velocity, now, gain_scale=gain)
+        else:
+            self.hardware.write_passive(now)
+
+    def _ramp_progress(self) -> float:
+        assert self._ramp is not None
+        return self._ramp.progress
+
+    # ----------------------------------------------------------------- commands
+    def _command(self, verb: str, args: dict[str, object]) -> tuple[bool, int, dict[str, object] | str]:
+        """Apply one command; returns (ok, tick, state or error)."""
+        try:
+            if verb == "gait" or "gait" in args:
+                self.locomotion.check_gait(str(args["gait"]))
+            mode, intent = apply_command(self.mode, self.intent, verb, args)
+        except (CommandRefused, ValueError) as err:
+            self.links.record_command(self.t, verb, args, ok=False, reply=str(err))
+            return False, self.tick, str(err)
+        self.intent = intent
+        if mode is not self.mode:
+            self._enter(mode)
+        state = self.state()
+        self.links.record_command(self.t, verb, args, ok=True, reply=state)
+        return True, self.tick, state
+
+    def state(self) -> dict[str, object]:
+        return {"mode": self.mode.value, **self.intent.as_dict()}
+
+    def _transition(self, event: Event) -> None:
+        self._enter(next_mode(self.mode, event))
+
+    def _enter(self, mode: Mode) -> None:
+        previous, self.mode = self.mode, mode
+        if mode is Mode.INIT:
+            self._init_since = self.t
+        elif mode is Mode.REST:
+            self._ramp = PoseRamp(self.safety.last, self.rest_pose, self.description.standup_seconds)
+        elif mode is Mode.STANDUP and previous is Mode.REST:
+            self._ramp = PoseRamp(self.safety.last, self.stand_pose, self.description.standup_seconds)
+        elif mode is Mode.UNLOADED or (mode is Mode.ESTOP and self.description.faults.estop_action == "unload"):
+            self.hardware.unload()
+        self.notifier.status(f"mode {mode.value}")
+        self.links.status_changed(self)
+        self._log("info", f"mode {previous.value} -> {mode.value}")
+
+    def _shutdown_step(self) -> None:
+        """During shutdown, move one step down the walk → stand → rest → unloaded path."""
+        if self._shutdown_started is None:
+            return
+        if self.t - self._shutdown_started > SHUTDOWN_TIMEOUT_S:
+            self._log("warning", "shutdown ramp timed out: unloading where the joints are")
+            self._enter(Mode.UNLOADED)
+            return
+        step = {Mode.WALK: Event.STOP, Mode.STAND: Event.REST, Mode.INIT: None}
+        if self.mode in step:
+            event = step[self.mode]
+            if event is None:
+                self._enter(Mode.UNLOADED)
+            else:
+                self._transition(event)
+        elif self.mode is Mode.STANDUP:
+            pass  # finish standing up, then rest
+
+    # ----------------------------------------------------------------- faults
+    def _apply_fault_policy(self) -> None:
+        if self.mode in (Mode.ESTOP, Mode.UNLOADED):
+            return
+        lost = self.hardware.lost_joints()
+        if lost:
+            reason = f"no reply from {', '.join(lost)}"
+            self.summary.faults.append(reason)
+            self._log("error", f"estop: {reason}")
+            self._enter(Mode.ESTOP)
+
+    def _log(self, level: str, message: str) -> None:
+        self.links.log(self.t, level, message)
+        if self._log_sink is not None:
+            self._log_sink(level, message)
+
+    def _stand_pose(self) -> np.ndarray:
+        out = self.locomotion.stand_pose()
+        return np.asarray(out, dtype=float)

@@ -1,0 +1,130 @@
+"""``gaitd sim``'s devices: a simulated robot in its own process, reached over real transports.
+
+:class:`SimulatedRobot` starts :func:`sim_stub.world.serve_world` in a spawned process
+(spawned, not forked: the service process may already hold Zenoh's threads), learns where
+its devices are (pty paths, a socketcand port on 127.0.0.1), and rewrites the description's
+buses and IMU to point there. The service then opens them with the same drivers it uses on
+the robot.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+from dataclasses import replace
+from types import TracebackType
+from typing import Any
+
+from firmware_host.description.model import BusDescription, RobotDescription
+from sim_stub.geometry import LegJoints
+from sim_stub.world import SimBus, SimJoint, WorldSpec, serve_world
+
+# Where the simulated joints are at power-up, as a fraction of the way from the stand pose
+# to the lower joint limit: the robot lies folded, so stand-up has somewhere to come from.
+POWER_UP_FOLD = 0.3
+_START_TIMEOUT_S = 30.0
+_REQUEST_TIMEOUT_S = 10.0
+
+
+class SimulationError(RuntimeError):
+    """The simulated robot failed to start or to answer."""
+
+
+def world_spec(description: RobotDescription, terrain: str = "flat") -> WorldSpec:
+    """The simulated counterpart of every device in ``description``."""
+    index = {j.name: i for i, j in enumerate(description.joints)}
+    buses = []
+    for bus in description.buses:
+        joints = tuple(
+            SimJoint(index=index[j.name], device_id=j.device_id, sign=j.sign,
+                     center_units=j.center_units, zero_offset=j.zero_offset,
+                     motor_model=j.motor_model, reply_length=j.reply_length,
+                     initial=j.neutral + POWER_UP_FOLD * (j.lower - j.neutral))
+            for j in description.joints_on(bus.name)
+        )
+        buses.append(SimBus(bus.name, bus.type, joints, bus.baud))
+    legs = []
+    for leg in description.legs:
+        by_role = {j.role: (index[j.name], j) for j in description.joints if j.leg == leg.name}
+        roles = [r for r in ("thigh", "knee", "ankle") if r in by_role]
+        legs.append(LegJoints(
+            name=leg.name, side=leg.side, position=leg.position,
+            thigh=by_role["thigh"][0], knee=by_role["knee"][0],
+            ankle=by_role["ankle"][0] if "ankle" in by_role else None,
+            neutral=tuple(by_role[r][1].neutral for r in roles),
+            direction=tuple(by_role[r][1].direction for r in roles),
+        ))
+    return WorldSpec(kind=description.kind, buses=tuple(buses), legs=tuple(legs),
+                     imu_protocol=description.imu.protocol if description.imu else None,
+                     imu_mounting=description.imu.mounting if description.imu else (0.0, 0.0, 0.0),
+                     terrain=terrain, n_joints=len(description.joints))
+
+
+class SimulatedRobot:
+    """A running simulated robot in a child process; a context manager."""
+
+    def __init__(self, description: RobotDescription, terrain: str = "flat") -> None:
+        context = multiprocessing.get_context("spawn")
+        self._conn, child = context.Pipe()
+        self._process = context.Process(
+            target=serve_world, args=(world_spec(description, terrain), child),
+            name="gaitd-sim-world", daemon=True,
+        )
+        self._process.start()
+        child.close()
+        if not self._conn.poll(_START_TIMEOUT_S):
+            self.close()
+            raise SimulationError("the simulated robot did not start in time")
+        status, value = self._conn.recv()
+        if status != "ok":
+            self.close()
+            raise SimulationError(f"the simulated robot failed to start: {value}")
+        self.endpoints: dict[str, dict[str, Any]] = value
+        self.description = self._rewire(description)
+
+    def _rewire(self, description: RobotDescription) -> RobotDescription:
+        buses = []
+        for bus in description.buses:
+            ep = self.endpoints[bus.name]
+            if bus.type == "lx224":
+                buses.append(replace(bus, port=ep["port"], echo="off"))
+            else:
+                buses.append(_socketcand(bus, ep))
+        imu = description.imu
+        if imu is not None:
+            imu = replace(imu, port=self.endpoints["imu"]["port"])
+        return replace(description, buses=tuple(buses), imu=imu)
+
+    def request(self, op: str, **kwargs: Any) -> Any:
+        """Ask the world process: ``positions``, ``body``, ``history``, ``inject``."""
+        self._conn.send((op, kwargs))
+        if not self._conn.poll(_REQUEST_TIMEOUT_S):
+            raise SimulationError(f"the simulated robot did not answer {op!r}")
+        status, value = self._conn.recv()
+        if status != "ok":
+            raise SimulationError(value)
+        return value
+
+    def close(self) -> None:
+        if self._process.is_alive():
+            try:
+                self._conn.send(("stop", {}))
+                self._conn.poll(_REQUEST_TIMEOUT_S)
+            except (BrokenPipeError, OSError):
+                pass
+            self._process.join(_REQUEST_TIMEOUT_S)
+            if self._process.is_alive():
+                self._process.kill()
+                self._process.join()
+        self._conn.close()
+
+    def __enter__(self) -> SimulatedRobot:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
+
+
+def _socketcand(bus: BusDescription, ep: dict[str, Any]) -> BusDescription:
+    options = tuple(sorted(ep["options"].items()))
+    return replace(bus, interface=ep["interface"], channel=ep["channel"], options=options)

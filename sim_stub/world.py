@@ -1,0 +1,262 @@
+"""The simulated robot: every device of a description behind its real transport, and a plant.
+
+:class:`SimWorld` builds, from a :class:`WorldSpec`, LX-224HV buses on ptys, MIT motors on
+in-process ``virtual`` CAN channels served to other processes by a socketcand server on
+127.0.0.1, and an IMU on a pty; a plant thread reads where the joints are, moves the body
+(:class:`~sim_stub.plant.KinematicPlant`) and feeds its attitude to the IMU.
+
+:func:`serve_world` runs a world in a separate process (``gaitd sim`` does this, so the
+simulators never compete with the control loop for the GIL) and answers requests on a
+pipe: endpoints, joint positions, body state, a history of both, and fault injection.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection
+from typing import Any, Literal
+
+import can
+import numpy as np
+import numpy.typing as npt
+
+from drivers.lx224.protocol import CENTER_UNITS, UNIT_RAD
+from sim_stub import lx224_faults
+from sim_stub.geometry import LegJoints, build_legs
+from sim_stub.imu import SimImu
+from sim_stub.lx224_bus import SimServoBus
+from sim_stub.mit_motor import SimMitMotors, SimMotorSpec
+from sim_stub.plant import BodyState, KinematicPlant
+from sim_stub.socketcand import HOST, SocketcandServer
+from sim_stub.terrain import terrain_named
+
+FloatArray = npt.NDArray[np.float64]
+_channel_numbers = itertools.count()
+
+
+@dataclass(frozen=True)
+class SimJoint:
+    """One simulated joint: which device moves it and how device units map to radians."""
+
+    index: int                 # position in the joint vector
+    device_id: int
+    sign: int = 1
+    center_units: int = CENTER_UNITS     # LX-224HV
+    zero_offset: float = 0.0             # MIT: joint angle at the motor's zero [rad]
+    motor_model: str = "AK80-9"
+    reply_length: int = 8
+    initial: float = 0.0                 # joint angle at power-up [rad]
+
+
+@dataclass(frozen=True)
+class SimBus:
+    name: str
+    type: Literal["lx224", "mit_can"]
+    joints: tuple[SimJoint, ...]
+    baud: int = 115200
+
+
+@dataclass(frozen=True)
+class WorldSpec:
+    kind: Literal["hexapod", "quadruped"]
+    buses: tuple[SimBus, ...]
+    legs: tuple[LegJoints, ...]
+    imu_protocol: str | None = None
+    imu_rate_hz: float = 100.0
+    imu_mounting: tuple[float, float, float] = (0.0, 0.0, 0.0)   # sensor on the body [rad]
+    terrain: str = "flat"
+    plant_rate_hz: float = 200.0
+    history_every: int = 2          # keep every n-th plant step in the history
+    n_joints: int = field(default=0)
+
+
+class SimWorld:
+    """Devices, transports and the plant of one simulated robot (see module docstring)."""
+
+    def __init__(self, spec: WorldSpec) -> None:
+        self.spec = spec
+        n = spec.n_joints or sum(len(b.joints) for b in spec.buses)
+        self._n = n
+        self._lx: dict[str, SimServoBus] = {}
+        self._mit: dict[str, tuple[can.BusABC, SimMitMotors, str]] = {}
+        self._server: SocketcandServer | None = None
+        self._imu: SimImu | None = None
+        self._plant = KinematicPlant(build_legs(spec.kind, spec.legs), terrain_named(spec.terrain))
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._positions = np.zeros(n)
+        self.history: list[tuple[float, tuple[float, ...], BodyState]] = []
+        try:
+            self._open_devices()
+        except BaseException:
+            self.close()
+            raise
+
+    def _open_devices(self) -> None:
+        for bus in self.spec.buses:
+            if bus.type == "lx224":
+                units = [j.center_units + j.sign * j.initial / UNIT_RAD for j in bus.joints]
+                self._lx[bus.name] = SimServoBus(
+                    [j.device_id for j in bus.joints], baud=bus.baud,
+                    positions=[round(u) for u in units],
+                )
+            else:
+                channel = f"gaitd-sim-{bus.name}-{next(_channel_numbers)}-{id(self)}"
+                vbus = can.Bus(interface="virtual", channel=channel)
+                specs = [
+                    SimMotorSpec(can_id=j.device_id, model=j.motor_model,
+                                 reply_length=j.reply_length,
+                                 position=j.sign * (j.initial - j.zero_offset), inertia=0.05,
+                                 damping=0.5)
+                    for j in bus.joints
+                ]
+                self._mit[bus.name] = (vbus, SimMitMotors(vbus, specs), channel)
+        if self._mit:
+            self._server = SocketcandServer({name: ch for name, (_, _, ch) in self._mit.items()})
+        if self.spec.imu_protocol is not None:
+            self._imu = SimImu(self.spec.imu_protocol, self.spec.imu_rate_hz, self._attitude,
+                               mounting=self.spec.imu_mounting)
+
+    def _attitude(self) -> tuple[float, float, float]:
+        s = self._plant.state
+        return s.roll, s.pitch, s.yaw
+
+    # ----------------------------------------------------------------- life cycle
+    def start(self) -> None:
+        for sim in self._lx.values():
+            sim.start()
+        for _, motors, _ in self._mit.values():
+            motors.start()
+        if self._server is not None:
+            self._server.start()
+        if self._imu is not None:
+            self._imu.start()
+        self._thread = threading.Thread(target=self._run_plant, name="sim-plant", daemon=True)
+        self._thread.start()
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+            self._thread = None
+        if self._imu is not None:
+            self._imu.close()
+        if self._server is not None:
+            self._server.close()
+        for vbus, motors, _ in self._mit.values():
+            motors.close()
+            vbus.shutdown()
+        for sim in self._lx.values():
+            sim.close()
+        self._lx.clear()
+        self._mit.clear()
+
+    def endpoints(self) -> dict[str, dict[str, Any]]:
+        """How a driver reaches each device: bus name (and ``imu``) → connection fields."""
+        out: dict[str, dict[str, Any]] = {n: {"port": s.port} for n, s in self._lx.items()}
+        for name in self._mit:
+            assert self._server is not None
+            out[name] = {"interface": "socketcand", "channel": name,
+                         "options": {"host": HOST, "port": self._server.port}}
+        if self._imu is not None:
+            out["imu"] = {"port": self._imu.port}
+        return out
+
+    # ----------------------------------------------------------------- state
+    def joint_positions(self) -> FloatArray:
+        """Where every joint is now [rad], as the devices hold them."""
+        q = np.zeros(self._n)
+        for bus in self.spec.buses:
+            if bus.type == "lx224":
+                sim = self._lx[bus.name]
+                for j in bus.joints:
+                    units = sim.servo(j.device_id).position_units
+                    q[j.index] = j.sign * (units - j.center_units) * UNIT_RAD
+            else:
+                _, motors, _ = self._mit[bus.name]
+                for j in bus.joints:
+                    q[j.index] = j.zero_offset + j.sign * motors.motor(j.device_id).position
+        return q
+
+    @property
+    def body(self) -> BodyState:
+        return self._plant.state
+
+    def _run_plant(self) -> None:
+        period = 1.0 / self.spec.plant_rate_hz
+        last = time.monotonic()
+        for step in itertools.count():
+            if self._stop.wait(period):
+                return
+            now = time.monotonic()
+            q = self.joint_positions()
+            with self._lock:
+                body = self._plant.step(now - last, q)
+                if step % self.spec.history_every == 0:
+                    self.history.append((now, tuple(float(v) for v in q), body))
+            last = now
+
+    # ----------------------------------------------------------------- faults
+    def inject(self, bus: str, fault: str, **kwargs: Any) -> None:
+        """Inject a named fault: LX-224 ``Absent``, ``Silent``, ``DropReplies`` … (classes
+        of :mod:`sim_stub.lx224_faults`), MIT ``silent``/``error_code``/``delay`` (keyword
+        arguments of :meth:`SimMitMotors.inject`), or ``imu quiet`` / ``imu resume``."""
+        if bus == "imu":
+            if self._imu is None:
+                raise ValueError("this robot has no IMU")
+            {"quiet": self._imu.go_quiet, "resume": self._imu.resume}[fault]()
+        elif bus in self._lx:
+            self._lx[bus].inject(getattr(lx224_faults, fault)(**kwargs))
+        elif bus in self._mit:
+            self._mit[bus][1].inject(**kwargs)
+        else:
+            raise ValueError(f"unknown bus {bus!r}; have {', '.join([*self._lx, *self._mit])}")
+
+
+def serve_world(spec: WorldSpec, conn: Connection) -> None:
+    """Process entry point: run a world and answer ``(op, kwargs)`` requests until ``stop``.
+
+    Replies are ``("ok", value)`` or ``("error", message)``.
+    """
+    try:
+        world = SimWorld(spec)
+    except Exception as err:
+        conn.send(("error", f"{type(err).__name__}: {err}"))
+        return
+    handlers: dict[str, Callable[..., Any]] = {
+        "endpoints": world.endpoints,
+        "positions": lambda: world.joint_positions().tolist(),
+        "body": lambda: world.body,
+        "history": lambda: list(world.history),
+        "inject": world.inject,
+    }
+    try:
+        world.start()
+        conn.send(("ok", world.endpoints()))
+        while True:
+            op, kwargs = conn.recv()
+            if op == "stop":
+                conn.send(("ok", None))
+                return
+            try:
+                conn.send(("ok", handlers[op](**kwargs)))
+            except Exception as err:
+                conn.send(("error", f"{type(err).__name__}: {err}"))
+    except (EOFError, OSError):
+        return      # the service went away: shut down with it
+    finally:
+        world.close()
+
+
+def radians_per_unit() -> float:
+    """LX-224HV position units → radians (0–1000 = 0–240°)."""
+    return UNIT_RAD
+
+
+__all__ = ["SimBus", "SimJoint", "SimWorld", "WorldSpec", "math", "serve_world"]
