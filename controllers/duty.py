@@ -1,0 +1,78 @@
+"""BI-GD-CPG (Eq. 4) as a duty warp of the uniformly advancing network phase (DESIGN §3).
+
+The paper fits the rising (support) half of the thigh signal with one sine of frequency
+ω_q and the falling (swing) half with another, ω_p. Here the network phase φ keeps
+advancing uniformly and the output uses a warped phase w(φ, β) that spends the fraction
+β = ω_p / (ω_p + ω_q) of each cycle on the rising half w ∈ [−π/2, π/2) and 1 − β on the
+falling half w ∈ [π/2, 3π/2). Touchdown is w = −π/2, i.e. φ ≡ −π/2. With
+ψ = (φ + π/2) mod 2π:
+
+    support  ψ <  2πβ:  w = −π/2 + ψ / (2β)
+    swing    ψ ≥  2πβ:  w =  π/2 + (ψ − 2πβ) / (2(1 − β))
+
+β = 1/2 is the identity (w ≡ φ mod 2π): Eq. 1's symmetric sine.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+
+TAU = 2.0 * math.pi
+HALF_PI = 0.5 * math.pi
+
+
+def bi_gd_cpg(omega_p: float, omega_q: float) -> tuple[float, float]:
+    """Network frequency and duty factor of Eq. 4's swing/support frequencies.
+
+    ``omega_p`` (swing) and ``omega_q`` (support) in rad per unit time; returns
+    ``(omega, beta)`` with the base period T = π/ω_q + π/ω_p = 2π/ω and
+    β = ω_p / (ω_p + ω_q) the support fraction.
+    """
+    if not (omega_p > 0.0 and omega_q > 0.0):
+        raise ValueError(f"ω_p and ω_q must be > 0, got {omega_p}, {omega_q}")
+    period = math.pi / omega_q + math.pi / omega_p
+    return TAU / period, omega_p / (omega_p + omega_q)
+
+
+def warp(
+    phase: FloatArray, phase_rate: FloatArray, beta: float, beta_rate: float
+) -> tuple[FloatArray, FloatArray]:
+    """Warped phase w and its time derivative ẇ (module docstring).
+
+    ``phase`` [rad] and ``phase_rate`` [rad per time unit] are (batch, n); ``beta`` is the
+    current duty factor in (0, 1) and ``beta_rate`` its time derivative. For β = 1/2 at
+    rest the inputs themselves are returned (w ≡ φ): callers must not write to them.
+    """
+    if beta == 0.5 and beta_rate == 0.0:
+        return phase, phase_rate
+    hs = 0.5 / beta
+    hw = 0.5 / (1.0 - beta)
+    dh = hs - hw
+    psi = np.add(phase, HALF_PI)
+    np.mod(psi, TAU, out=psi)
+    past = psi - TAU * beta  # > 0 in swing
+    swing = past > 0.0
+    np.maximum(past, 0.0, out=past)
+    w = psi * hs
+    w -= past * dh
+    w -= HALF_PI
+    slope = hs - dh * swing  # dw/dφ
+    w_rate = slope * phase_rate
+    if beta_rate != 0.0:
+        # ∂w/∂β = −2ψ·hs² + 2π·[swing]·dh + 2·max(ψ − 2πβ, 0)·(hs² + hw²)
+        dw_dbeta = psi * (-2.0 * hs * hs)
+        dw_dbeta += swing * (TAU * dh)
+        dw_dbeta += past * (2.0 * (hs * hs + hw * hw))
+        w_rate += dw_dbeta * beta_rate
+    return w, w_rate
+
+
+def support(warped: FloatArray) -> npt.NDArray[np.bool_]:
+    """True where a leg is in support: the thigh signal rises, cos w > 0 (§3.3)."""
+    mask: npt.NDArray[np.bool_] = np.cos(warped) > 0.0
+    return mask

@@ -1,0 +1,307 @@
+"""The locomotion pipeline: command and attitude in, joint targets out (§3–4, DESIGN §3).
+
+One :meth:`Locomotion.step` is, for every batch row at once:
+
+1. apply the command (gait preset, speed and amplitude scales, stop) as *targets* of the
+   GD-CPG network, so that changes pass through its filters (Eq. 1) and never jump;
+2. advance the network exactly by ``dt`` (:class:`controllers.cpg.GDCPG`);
+3. warp the phase by the duty factor (Eq. 4), form the thigh signal c + r·sin w, the
+   knee and ankle half-waves (Eq. 5, 6) and the vestibular feedback (Eq. 11–13);
+4. scale to joint radians (``neutral + direction·scale·signal``) and clip to the limits.
+
+Velocities are the exact time derivative of the signals (the feedback is taken as
+constant over a tick). Deterministic: the same inputs give bit-identical outputs, and
+:meth:`~Locomotion.snapshot` / :meth:`~Locomotion.restore` make a replay bit-exact.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+from controllers import mapping
+from controllers.cpg import GDCPG, CPGState
+from controllers.feedback import Attitude, FeedbackGains, attitude_error, leg_signs
+from controllers.gaits import GaitPreset
+from controllers.layout import RobotLayout
+
+FloatArray = npt.NDArray[np.float64]
+
+__all__ = ["Attitude", "Command", "FeedbackGains", "JointTargets", "Locomotion",
+           "LocomotionState"]
+
+MAX_SPEED_SCALE = 3.0
+MAX_AMPLITUDE_SCALE = 2.0
+_STOPPED = 1e-4  # amplitude (CPG units) below which a stopped robot counts as standing
+
+
+@dataclass(frozen=True)
+class Command:
+    """What the operator wants (validated on construction).
+
+    ``gait`` names a preset; ``speed`` scales its frequency (0, 3]; ``amplitude`` scales
+    its thigh, knee and ankle amplitudes [0, 2]; ``heading`` [rad] is the yaw the
+    feedback holds (Eq. 12); ``walking`` False stops: amplitudes go smoothly to zero and
+    the robot ends in its stand pose (neutral + offsets).
+    """
+
+    gait: str
+    speed: float = 1.0
+    amplitude: float = 1.0
+    heading: float = 0.0
+    walking: bool = True
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.gait, str) or not self.gait:
+            raise ValueError(f"Command: gait must be a non-empty string, got {self.gait!r}")
+        for name in ("speed", "amplitude", "heading"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float) \
+                    or not math.isfinite(value):
+                raise ValueError(f"Command: {name} must be a finite number, got {value!r}")
+        if not 0.0 < self.speed <= MAX_SPEED_SCALE:
+            raise ValueError(f"Command: speed must be in (0, {MAX_SPEED_SCALE}], "
+                             f"got {self.speed}")
+        if not 0.0 <= self.amplitude <= MAX_AMPLITUDE_SCALE:
+            raise ValueError(f"Command: amplitude must be in [0, {MAX_AMPLITUDE_SCALE}], "
+                             f"got {self.amplitude}")
+        if not isinstance(self.walking, bool):
+            raise ValueError(f"Command: walking must be a bool, got {self.walking!r}")
+
+
+class JointTargets(NamedTuple):
+    """Joint position targets [rad] and velocity feed-forward [rad/s], (batch, n_joints)
+    each, in ``layout.joints`` order."""
+
+    position: FloatArray
+    velocity: FloatArray
+
+
+@dataclass(frozen=True)
+class LocomotionState:
+    """An immutable snapshot of a :class:`Locomotion` (see :meth:`Locomotion.restore`)."""
+
+    cpg: CPGState
+    command: Command | None
+    gait: str
+    feed: FloatArray
+    cos_w: FloatArray
+
+
+class Locomotion:
+    """GD-CPG locomotion for one robot layout and its gait presets, B rows at once.
+
+    ``gaits`` maps names to presets covering exactly the layout's legs. ``gains``
+    overrides every preset's feedback gains (floats or (batch,) arrays, e.g. one DE
+    individual per row); ``None`` uses each preset's own. ``gait`` is the preset the robot
+    stands in before the first command (default: the first). Starts standing, stopped.
+    """
+
+    def __init__(self, layout: RobotLayout, gaits: Mapping[str, GaitPreset], batch: int = 1,
+                 gains: FeedbackGains | None = None, *, gait: str | None = None) -> None:
+        if not gaits:
+            raise ValueError("gaits must name at least one preset")
+        legs = layout.leg_names
+        for preset in gaits.values():
+            if sorted(preset.legs) != sorted(legs):
+                raise ValueError(f"gait {preset.name!r} covers legs {sorted(preset.legs)}, "
+                                 f"the layout has {sorted(legs)}")
+        self.layout, self.batch = layout, batch
+        self._gaits = dict(gaits)
+        self._gains = gains
+        self._signs = leg_signs(layout.legs)
+        if gains is not None:
+            gains.matrix(self._signs, batch)  # shape check before anything is built
+        n, nj = len(legs), len(layout.joints)
+        self._n = n
+        first = self._gaits[gait] if gait is not None else next(iter(self._gaits.values()))
+        if gait is not None:
+            self.check_gait(gait)
+        self._cpg = GDCPG(n, first.mu / first.step_length, first.a / first.step_length, batch,
+                          pattern_rate=first.pattern_rate / first.step_length,
+                          amplitude_channels=3)
+        self._preset = first
+        self._command: Command | None = None
+        self._walking = False
+        self._set_targets(first, speed=1.0, amplitude=0.0)
+        self._cpg.reset(phase=-self._lags(first), amplitude=0.0, offset=first.offset)
+        # Leg-signal vector X of controllers.mapping.joint_matrix, filled in place.
+        self._x = np.zeros((batch, mapping.SIGNAL_ROWS * n + 1))
+        self._x[:, -1] = 1.0
+        rows = self._x[:, :-1].reshape(batch, mapping.SIGNAL_ROWS, n)
+        self._x_thigh, self._x_feed = rows[:, mapping.THIGH], rows[:, mapping.FEED]
+        self._x_knee_ankle = rows[:, mapping.KNEE: mapping.ANKLE + 1]
+        self._x_thigh_rate = rows[:, mapping.THIGH_RATE]
+        self._x_knee_ankle_rate = rows[:, mapping.KNEE_RATE: mapping.ANKLE_RATE + 1]
+        self._g = mapping.joint_matrix(layout)
+        self._lower, self._upper = layout.joint_array("lower"), layout.joint_array("upper")
+        self._weights = self._feedback_weights(first)
+        self._feed_on = False
+        self._cos = np.ones((batch, n))
+        self._wave = np.zeros((batch, 1, n))
+        self._tmp = np.empty((batch, n))
+        self._tmp2 = np.empty((batch, 2, n))
+        self._nj = nj
+
+    # ------------------------------------------------------------------ commands
+    def check_gait(self, name: str) -> None:
+        """Raise ValueError naming the known gaits if ``name`` is not one of them."""
+        if name not in self._gaits:
+            raise ValueError(f"unknown gait {name!r}; known gaits: {', '.join(self._gaits)}")
+
+    def _lags(self, preset: GaitPreset) -> FloatArray:
+        return np.array([preset.lag(leg) for leg in self.layout.leg_names])
+
+    def _feedback_weights(self, preset: GaitPreset) -> FloatArray:
+        return (self._gains or preset.gains).matrix(self._signs, self.batch)
+
+    def _set_targets(self, preset: GaitPreset, speed: float, amplitude: float) -> None:
+        per_s = 1.0 / preset.step_length
+        self._cpg.set_rates(preset.mu * per_s, preset.a * per_s, preset.pattern_rate * per_s)
+        amps = np.array([preset.thigh, preset.knee, preset.ankle]) * amplitude
+        self._cpg.set_targets(preset.omega * per_s * speed, amps[:, None], preset.offset,
+                              self._lags(preset), preset.duty)
+
+    def _apply(self, command: Command) -> None:
+        self.check_gait(command.gait)
+        preset = self._gaits[command.gait]
+        last = self._command
+        if (last is None or last.gait != command.gait or last.speed != command.speed
+                or last.amplitude != command.amplitude or last.walking != command.walking):
+            amplitude = command.amplitude if command.walking else 0.0
+            if preset is not self._preset:
+                self._weights = self._feedback_weights(preset)
+            self._set_targets(preset, command.speed, amplitude)
+            self._preset = preset
+        self._walking = command.walking
+        self._command = command
+
+    # ------------------------------------------------------------------ the tick
+    def step(self, dt: float, command: Command, attitude: Attitude | None) -> JointTargets:
+        """Advance by ``dt`` [s] under ``command``; ``attitude`` None turns feedback off."""
+        if not (isinstance(dt, int | float) and math.isfinite(dt) and dt >= 0.0):
+            raise ValueError(f"dt must be a finite number ≥ 0 [s], got {dt!r}")
+        if command is not self._command and command != self._command:
+            if not isinstance(command, Command):
+                raise ValueError(f"command must be a Command, got {type(command).__name__}")
+            self._apply(command)
+        cpg = self._cpg
+        cpg.step(dt)
+        w, w_rate = cpg.warped()
+        sin_w, cos_w = np.sin(w), np.cos(w, out=self._cos)
+        amps, amp_rates = cpg.amplitudes, cpg.amplitude_rates
+        r, r_rate = amps[:, 0], amp_rates[:, 0]
+        # Thigh: c + r·sin w and its derivative ċ + ṙ·sin w + r·cos w·ẇ (Eq. 1, 4).
+        np.multiply(r, sin_w, out=self._x_thigh)
+        self._x_thigh += cpg.offset
+        tmp = np.multiply(r, cos_w, out=self._tmp)
+        tmp *= w_rate
+        np.multiply(r_rate, sin_w, out=self._x_thigh_rate)
+        self._x_thigh_rate += tmp
+        self._x_thigh_rate += cpg.offset_rate
+        # Knee and ankle: A·h with h = min(cos w, 0)² (Eq. 5, 6), ḣ = −2·min(cos w, 0)·sin w·ẇ.
+        low = np.minimum(cos_w, 0.0, out=self._tmp)
+        wave = self._wave[:, 0]
+        np.multiply(low, low, out=wave)
+        low *= sin_w
+        low *= w_rate
+        low *= -2.0
+        np.multiply(amps[:, 1:], self._wave, out=self._x_knee_ankle)
+        np.multiply(amp_rates[:, 1:], self._wave, out=self._x_knee_ankle_rate)
+        self._x_knee_ankle_rate += np.multiply(amps[:, 1:], low[:, None], out=self._tmp2)
+        if attitude is not None:
+            heading = self._command.heading if self._command is not None else 0.0
+            np.matmul(attitude_error(attitude, heading), self._weights, out=self._x_feed)
+            self._feed_on = True
+        elif self._feed_on:
+            self._x_feed[...] = 0.0
+            self._feed_on = False
+        out = self._x @ self._g
+        position, velocity = out[:, : self._nj], out[:, self._nj:]
+        inside = (position > self._lower) & (position < self._upper)
+        np.maximum(position, self._lower, out=position)
+        np.minimum(position, self._upper, out=position)
+        velocity *= inside
+        return JointTargets(position, velocity)
+
+    # ------------------------------------------------------------------ telemetry
+    @property
+    def gait(self) -> str:
+        """Name of the preset in force."""
+        return self._preset.name
+
+    @property
+    def phase(self) -> FloatArray:
+        """Network phase per leg [rad] in [0, 2π), (batch, n_legs)."""
+        return np.mod(self._cpg.phase, 2.0 * math.pi)
+
+    @property
+    def amplitude(self) -> FloatArray:
+        """Thigh amplitude r per leg [CPG units], (batch, n_legs)."""
+        return self._cpg.amplitude.copy()
+
+    @property
+    def offset(self) -> FloatArray:
+        """Thigh offset c per leg [CPG units], (batch, n_legs)."""
+        return self._cpg.offset.copy()
+
+    @property
+    def feed(self) -> FloatArray:
+        """Vestibular feedback per leg [rad] of the last step (Eq. 12), (batch, n_legs)."""
+        return self._x_feed.copy()
+
+    @property
+    def support(self) -> npt.NDArray[np.bool_]:
+        """True for legs in support (rising thigh signal; all legs once stopped)."""
+        if self.is_stopped:
+            return np.ones((self.batch, self._n), dtype=bool)
+        mask: npt.NDArray[np.bool_] = self._cos > 0.0
+        return mask
+
+    @property
+    def duty(self) -> float:
+        """Current (filtered) duty factor β of Eq. 4."""
+        return self._cpg.duty
+
+    @property
+    def is_stopped(self) -> bool:
+        """Stop commanded and every amplitude has settled within 1e-4 of zero."""
+        if self._walking:
+            return False
+        amps = self._cpg.amplitudes
+        rates = self._cpg.amplitude_rates / (self._preset.a / self._preset.step_length)
+        return bool(np.abs(amps).max() < _STOPPED and np.abs(rates).max() < _STOPPED)
+
+    def stand_pose(self) -> FloatArray:
+        """Joint targets [rad] of the stand pose, neutral + offsets, (n_joints,)."""
+        x = np.zeros(self._x.shape[1])
+        x[-1] = 1.0
+        x[mapping.THIGH * self._n: (mapping.THIGH + 1) * self._n] = self._preset.offset
+        pose: FloatArray = np.clip((x @ self._g)[: self._nj], self._lower, self._upper)
+        return pose
+
+    # ------------------------------------------------------------------ replay
+    def snapshot(self) -> LocomotionState:
+        """Immutable state from which :meth:`restore` continues bit-exactly."""
+        feed, cos_w = self._x_feed.copy(), self._cos.copy()
+        feed.flags.writeable = cos_w.flags.writeable = False
+        return LocomotionState(self._cpg.snapshot(), self._command, self._preset.name,
+                               feed, cos_w)
+
+    def restore(self, state: LocomotionState) -> None:
+        """Return to a :meth:`snapshot` taken from a Locomotion of the same layout."""
+        if state.feed.shape != self._x_feed.shape or state.gait not in self._gaits:
+            raise ValueError("snapshot does not fit this Locomotion (layout, batch or gaits)")
+        self._cpg.restore(state.cpg)
+        self._command = state.command
+        self._walking = state.command.walking if state.command is not None else False
+        self._preset = self._gaits[state.gait]
+        self._weights = self._feedback_weights(self._preset)
+        self._x_feed[...] = state.feed
+        self._feed_on = bool(np.any(state.feed))
+        self._cos[...] = state.cos_w
