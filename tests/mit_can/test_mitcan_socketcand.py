@@ -1,0 +1,142 @@
+"""The socketcand server on 127.0.0.1 against python-can's own socketcand client."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import can
+import numpy as np
+import pytest
+from mitcan_rig import leg_joints
+
+from drivers.mit_can import MitCanDriver
+from drivers.mit_can.codec import pack_reply
+from drivers.mit_can.models import MODELS
+from sim_stub.mit_motor import SimMitMotors, SimMotorSpec
+from sim_stub.socketcand import SocketcandServer
+
+HERE = Path(__file__).resolve().parent
+_serial = itertools.count()
+SPECS = [SimMotorSpec(1), SimMotorSpec(2, position=-0.5), SimMotorSpec(3, position=1.0)]
+
+
+@pytest.fixture
+def served() -> Iterator[tuple[SocketcandServer, can.BusABC]]:
+    """A server offering ``leg0`` and the device-side virtual bus behind it."""
+    channel = f"mitcan-socketcand-{next(_serial)}"
+    device = can.Bus(interface="virtual", channel=channel)
+    server = SocketcandServer({"leg0": channel})
+    server.start()
+    yield server, device
+    server.close()
+    device.shutdown()
+
+
+def _client(server: SocketcandServer, channel: str = "leg0") -> can.BusABC:
+    return can.Bus(interface="socketcand", host="127.0.0.1", port=server.port, channel=channel)
+
+
+def test_frames_cross_in_both_directions(served: tuple[SocketcandServer, can.BusABC]) -> None:
+    server, device = served
+    client = _client(server)
+    try:
+        client.send(
+            can.Message(
+                arbitration_id=0x003, data=b"\x7f\xff\x7f\xf0\x00\x00\x07\xff", is_extended_id=False
+            )
+        )
+        client.send(can.Message(arbitration_id=0x1ABCDEF0, data=b"\x01", is_extended_id=True))
+        got = [device.recv(timeout=5.0), device.recv(timeout=5.0)]
+        assert [(m.arbitration_id, bytes(m.data), m.is_extended_id) for m in got] == [
+            (0x003, b"\x7f\xff\x7f\xf0\x00\x00\x07\xff", False),
+            (0x1ABCDEF0, b"\x01", True),
+        ]
+        reply = pack_reply(MODELS["AK80-9"], 3, 0.0, 0.0, 0.0)
+        device.send(can.Message(arbitration_id=0, data=reply, is_extended_id=False))
+        device.send(can.Message(arbitration_id=0x40, is_error_frame=True, data=bytes(8)))
+        back = client.recv(timeout=5.0)
+        assert back is not None and not back.is_extended_id
+        assert (back.arbitration_id, bytes(back.data)) == (0, reply)
+        error = client.recv(timeout=5.0)
+        assert error is not None and error.is_error_frame and error.arbitration_id == 0x40
+    finally:
+        client.shutdown()
+    assert server.bad_messages == 0
+
+
+def test_unknown_bus_fails_the_handshake_with_its_name(
+    served: tuple[SocketcandServer, can.BusABC],
+) -> None:
+    server, _ = served
+    with pytest.raises(can.CanError, match="unknown bus can7, this server has leg0"):
+        _client(server, "can7")
+
+
+def test_malformed_sends_are_dropped_and_counted(
+    served: tuple[SocketcandServer, can.BusABC],
+) -> None:
+    server, device = served
+    with socket.create_connection(("127.0.0.1", server.port), timeout=5.0) as raw:
+        assert raw.recv(64) == b"< hi >"
+        raw.sendall(b"< open leg0 >")
+        assert raw.recv(64) == b"< ok >"
+        raw.sendall(b"< rawmode >")
+        assert raw.recv(64) == b"< ok >"
+        raw.sendall(b"< send 00G 1 1 >< send 001 9 1 2 3 4 5 6 7 8 9 >< send 001 2 1 >< bogus >")
+        raw.sendall(b"< send 801 1 1 >< send 002 2 a b >")
+        msg = device.recv(timeout=5.0)
+        assert msg is not None and (msg.arbitration_id, bytes(msg.data)) == (2, b"\x0a\x0b")
+        assert server.bad_messages == 5
+
+
+def test_driver_over_socketcand_in_process(served: tuple[SocketcandServer, can.BusABC]) -> None:
+    server, device = served
+    client = _client(server)
+    try:
+        with SimMitMotors(device, SPECS) as sim:
+            sim.start()
+            driver = MitCanDriver(client, leg_joints())
+            driver.enable(timeout=1.0, ramp=0.02)
+            target = np.array([0.1, 0.6, -1.5])
+            for _ in range(150):
+                now = time.monotonic()
+                driver.collect(now)
+                driver.send(target, np.zeros(3), now)
+                time.sleep(0.003)
+            time.sleep(0.02)
+            driver.collect(time.monotonic())
+            np.testing.assert_allclose(driver.positions, target, atol=0.05)
+            assert driver.health.ok
+            driver.disable(timeout=1.0)
+            assert not any(sim.motor(i).in_motor_mode for i in (1, 2, 3))
+    finally:
+        client.shutdown()
+
+
+def test_a_second_process_drives_the_simulated_leg(
+    served: tuple[SocketcandServer, can.BusABC],
+) -> None:
+    server, device = served
+    with SimMitMotors(device, SPECS) as sim:
+        sim.start()
+        result = subprocess.run(
+            [sys.executable, str(HERE / "mitcan_remote.py"), str(server.port), "leg0"],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            check=False,
+            cwd=HERE,
+        )
+        assert result.returncode == 0, result.stderr
+        report = json.loads(result.stdout.strip().splitlines()[-1])
+        assert all(report["responding"]) and report["ok"]
+        np.testing.assert_allclose(report["positions"], [0.2, 0.8, -1.2], atol=0.05)
+        assert all(sim.motor(i).frames_accepted > 50 for i in (1, 2, 3))
+        assert not any(sim.motor(i).in_motor_mode for i in (1, 2, 3))
