@@ -16,6 +16,8 @@ import numpy.typing as npt
 
 from drivers.errors import DeviceError, DeviceNotAvailableError
 from drivers.imu.reader import ImuReader
+from drivers.lx224.bus import LX224Bus, serve_until
+from drivers.lx224.joints import ServoJoint
 from drivers.mit_can.driver import MitCanDriver
 from drivers.mit_can.models import MotorJoint
 from firmware_host.description.model import BusDescription, JointDescription, RobotDescription
@@ -27,15 +29,30 @@ FloatArray = npt.NDArray[np.float64]
 class MitJointBus:
     """MIT-protocol motors on one CAN bus (drivers.mit_can), armed at construction."""
 
-    def __init__(self, bus: BusDescription, joints: Sequence[tuple[int, JointDescription]],
-                 can_bus: can.BusABC, enable_timeout: float = 0.2) -> None:
+    def __init__(
+        self,
+        bus: BusDescription,
+        joints: Sequence[tuple[int, JointDescription]],
+        can_bus: can.BusABC,
+        silent_ticks: int,
+        enable_timeout: float = 0.2,
+    ) -> None:
         self.name = bus.name
         self.indices = np.array([i for i, _ in joints], dtype=np.intp)
         self.joint_names = tuple(j.name for _, j in joints)
         motors = [
-            MotorJoint(can_id=j.device_id, name=j.name, lower=j.lower, upper=j.upper,
-                       kp=j.kp, kd=j.kd, model=j.motor_model, sign=j.sign,
-                       zero_offset=j.zero_offset, reply_length=j.reply_length)
+            MotorJoint(
+                can_id=j.device_id,
+                name=j.name,
+                lower=j.lower,
+                upper=j.upper,
+                kp=j.kp,
+                kd=j.kd,
+                model=j.motor_model,
+                sign=j.sign,
+                zero_offset=j.zero_offset,
+                reply_length=j.reply_length,
+            )
             for _, j in joints
         ]
         self._lower = np.array([j.lower for _, j in joints])
@@ -44,6 +61,7 @@ class MitJointBus:
         self.driver = MitCanDriver(can_bus, motors, name=bus.name)
         self._zeros = np.zeros(len(motors))
         self._limp = False
+        self._silent_ticks = silent_ticks
         self.driver.enable(timeout=enable_timeout)
 
     def collect(self, now: float) -> None:
@@ -73,15 +91,19 @@ class MitJointBus:
         return self.driver.positions
 
     def last_seen(self) -> FloatArray:
-        return np.array([
-            -np.inf if m.last_reply is None else m.last_reply for m in self.driver.health.motors
-        ])
+        return np.array(
+            [-np.inf if m.last_reply is None else m.last_reply for m in self.driver.health.motors]
+        )
 
     def lost(self) -> list[str]:
         health = self.driver.health
         if health.bus.bus_off:
             return [f"{m.name} (bus {self.name} off)" for m in health.motors]
-        return [m.name for m in health.motors if not m.responding]
+        return [
+            m.name
+            for m in health.motors
+            if m.last_reply is None or m.consecutive_silent >= self._silent_ticks
+        ]
 
     def close(self) -> None:
         try:
@@ -115,7 +137,9 @@ def open_hardware(description: RobotDescription) -> Hardware:
             if bus.type == "mit_can":
                 can_bus = _open_can(bus)
                 try:
-                    opened.append(MitJointBus(bus, joints, can_bus))
+                    opened.append(
+                        MitJointBus(bus, joints, can_bus, description.faults.silent_ticks_to_estop)
+                    )
                 except BaseException:
                     can_bus.shutdown()
                     raise
@@ -123,9 +147,16 @@ def open_hardware(description: RobotDescription) -> Hardware:
                 opened.append(_open_lx224(bus, joints, description.rate_hz))
         if description.imu is not None:
             d = description.imu
-            imu = ImuReader(d.port, protocol=d.protocol, baud=d.baud, mounting=d.mounting,
-                            stale_after=d.stale_after)
-        return Hardware(description, opened, imu)
+            imu = ImuReader(
+                d.port,
+                protocol=d.protocol,
+                baud=d.baud,
+                mounting=d.mounting,
+                stale_after=d.stale_after,
+            )
+        lx = [bus.driver for bus in opened if isinstance(bus, LxJointBus)]
+        serve = (lambda deadline: serve_until(lx, deadline)) if lx else None
+        return Hardware(description, opened, imu, serve)
     except BaseException:
         for joint_bus in opened:
             joint_bus.close()
@@ -134,6 +165,73 @@ def open_hardware(description: RobotDescription) -> Hardware:
         raise
 
 
-def _open_lx224(bus: BusDescription, joints: Sequence[tuple[int, JointDescription]],
-                rate_hz: float) -> JointBus:
-    raise NotImplementedError("LX-224HV buses arrive with drivers.lx224.bus")
+def _open_lx224(
+    bus: BusDescription, joints: Sequence[tuple[int, JointDescription]], rate_hz: float
+) -> LxJointBus:
+    return LxJointBus(bus, joints, tick_period=1.0 / rate_hz)
+
+
+class LxJointBus:
+    """LX-224HV servos on one serial port (drivers.lx224)."""
+
+    def __init__(
+        self,
+        bus: BusDescription,
+        joints: Sequence[tuple[int, JointDescription]],
+        tick_period: float,
+    ) -> None:
+        self.name = bus.name
+        self.indices = np.array([i for i, _ in joints], dtype=np.intp)
+        self.joint_names = tuple(j.name for _, j in joints)
+        servos = [
+            ServoJoint(
+                servo_id=j.device_id,
+                name=j.name,
+                center_units=j.center_units,
+                direction=j.sign,
+                lower=j.lower,
+                upper=j.upper,
+            )
+            for _, j in joints
+        ]
+        echo = {"auto": "auto", "on": True, "off": False}[bus.echo]
+        self.driver = LX224Bus(
+            bus.port,
+            servos,
+            baud=bus.baud,
+            echo=echo,  # type: ignore[arg-type]
+            tick_period=tick_period,
+        )
+
+    def collect(self, now: float) -> None:
+        self.driver.collect(now)
+
+    def write(self, position: FloatArray, velocity: FloatArray, now: float) -> None:
+        self.driver.write(position, now)
+
+    def write_passive(self, now: float) -> None:
+        self.driver.read_only(now)
+
+    def load(self) -> None:
+        self.driver.load_all()
+
+    def unload(self) -> None:
+        self.driver.unload_all()
+
+    @property
+    def positions(self) -> FloatArray:
+        return self.driver.positions
+
+    def last_seen(self) -> FloatArray:
+        return np.array([h.last_seen for h in self.driver.health])
+
+    def lost(self) -> list[str]:
+        if self.driver.transport_error is not None:
+            return [
+                f"{n} (port {self.driver.url}: {self.driver.transport_error})"
+                for n in self.joint_names
+            ]
+        return [h.name for h in self.driver.health if not h.responding and h.replies > 0]
+
+    def close(self) -> None:
+        self.driver.close()

@@ -15,7 +15,10 @@ from collections.abc import Sequence
 from firmware_host import __version__
 
 # Order here is the order ``gaitd --help`` lists the verbs in.
-VERB_MODULES: tuple[str, ...] = ("firmware_host.verbs.demo",)
+VERB_MODULES: tuple[str, ...] = (
+    "firmware_host.verbs.sim",
+    "firmware_host.verbs.demo",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -26,6 +26,7 @@ import ctypes.util
 import errno
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -116,11 +117,14 @@ class DeadlineClock:
         """Deadlines skipped so far because of overruns."""
         return self._skipped
 
-    def wait(self) -> TickTiming:
+    def wait(self, serve: Callable[[float], None] | None = None) -> TickTiming:
         """Sleep until the next deadline still ahead and return the new tick's timing.
 
         The first call starts the clock (``t_0`` = now) and returns tick 0 at once, so the
         time spent bringing hardware up before the loop is not counted as an overrun.
+        ``serve(deadline_s)``, if given, is called first with the deadline in
+        CLOCK_MONOTONIC seconds: it may block in ``select`` until then, answering devices
+        (the half-duplex servo buses' read round trips), and must return by the deadline.
         """
         now = time.monotonic_ns()
         if self._t0_ns is None:
@@ -136,6 +140,8 @@ class DeadlineClock:
             deadline += skipped * period
             self._overruns += 1
             self._skipped += skipped
+        if serve is not None:
+            serve(deadline / 1e9)
         self._sleep_until(deadline)
         wake = time.monotonic_ns()
         dt_s = (wake - self._prev_wake_ns) / 1e9

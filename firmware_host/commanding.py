@@ -28,22 +28,27 @@ class Intent:
     """What the operator asks for; the controller command is derived from it each tick."""
 
     gait: str
-    speed: float = 1.0        # frequency scale
-    amplitude: float = 1.0    # amplitude scale
-    heading: float = 0.0      # reference heading [rad]
+    speed: float = 1.0  # frequency scale
+    amplitude: float = 1.0  # amplitude scale
+    heading: float = 0.0  # reference heading [rad]
 
     def as_dict(self) -> dict[str, object]:
-        return {"gait": self.gait, "speed": self.speed, "amplitude": self.amplitude,
-                "heading": self.heading}
+        return {
+            "gait": self.gait,
+            "speed": self.speed,
+            "amplitude": self.amplitude,
+            "heading": self.heading,
+        }
 
 
-class CommandRefused(ValueError):
+class CommandRefusedError(ValueError):
     """The command is valid but not now; the message says why and what would work."""
 
 
-def apply_command(mode: Mode, intent: Intent, verb: str,
-                  args: Mapping[str, object]) -> tuple[Mode, Intent]:
-    """Return the mode and intent after ``verb``; raise :class:`CommandRefused` otherwise.
+def apply_command(
+    mode: Mode, intent: Intent, verb: str, args: Mapping[str, object]
+) -> tuple[Mode, Intent]:
+    """Return the mode and intent after ``verb``; raise :class:`CommandRefusedError` otherwise.
 
     Settings (gait, speed, amplitude, heading) may change in any mode but ``estop``; a
     ``walk`` may carry settings too, applied only if the walk itself is allowed.
@@ -51,7 +56,7 @@ def apply_command(mode: Mode, intent: Intent, verb: str,
     if verb == "status":
         return mode, intent
     if mode is Mode.ESTOP and verb not in ("clear", "estop"):
-        raise CommandRefused(f"'{verb}' is not allowed in mode 'estop'; send 'clear' first")
+        raise CommandRefusedError(f"'{verb}' is not allowed in mode 'estop'; send 'clear' first")
     settings = {k: v for k, v in args.items() if k in SETTING_VERBS}
     new_intent = replace(intent, **settings) if settings else intent  # type: ignore[arg-type]
     if verb in SETTING_VERBS:
@@ -59,8 +64,8 @@ def apply_command(mode: Mode, intent: Intent, verb: str,
     try:
         event = MODE_VERBS[verb]
     except KeyError:
-        raise CommandRefused(f"unknown verb {verb!r}") from None
+        raise CommandRefusedError(f"unknown verb {verb!r}") from None
     try:
         return next_mode(mode, event), new_intent
     except ModeError as err:
-        raise CommandRefused(str(err)) from None
+        raise CommandRefusedError(str(err)) from None

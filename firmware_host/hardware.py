@@ -11,14 +11,14 @@ Joint vectors are in the description's joint order, in joint radians.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from types import TracebackType
 from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
-from controllers.locomotion import Attitude
 
+from controllers.locomotion import Attitude
 from drivers.imu.reader import ImuReader
 from firmware_host.description.model import RobotDescription
 
@@ -29,7 +29,7 @@ class JointBus(Protocol):
     """One bus of joints, adapted to what the loop needs (see ``firmware_host.buses``)."""
 
     name: str
-    indices: npt.NDArray[np.intp]      # positions of its joints in the description order
+    indices: npt.NDArray[np.intp]  # positions of its joints in the description order
     joint_names: tuple[str, ...]
 
     def collect(self, now: float) -> None: ...
@@ -47,9 +47,17 @@ class JointBus(Protocol):
 class Hardware:
     """All joint buses and the IMU of one robot."""
 
-    def __init__(self, description: RobotDescription, buses: Sequence[JointBus],
-                 imu: ImuReader | None) -> None:
+    def __init__(
+        self,
+        description: RobotDescription,
+        buses: Sequence[JointBus],
+        imu: ImuReader | None,
+        serve: Callable[[float], None] | None = None,
+    ) -> None:
+        """``serve(deadline_s)`` answers the buses until the tick deadline (half-duplex
+        read round trips, see ``drivers.lx224.bus.serve_until``); None if nothing needs it."""
         self.description = description
+        self._serve = serve
         self.buses = tuple(buses)
         self.imu = imu
         self.n_joints = len(description.joints)
@@ -60,6 +68,11 @@ class Hardware:
         self._now = 0.0
 
     # ---------------------------------------------------------------- the tick
+    def serve(self, deadline: float) -> None:
+        """Between ticks: keep the buses' read round trips going until ``deadline`` [s]."""
+        if self._serve is not None:
+            self._serve(deadline)
+
     def collect(self, now: float) -> None:
         """DESIGN §2 step 1: drain every receive buffer without blocking."""
         self._now = now
@@ -102,6 +115,15 @@ class Hardware:
             seen[bus.indices] = bus.last_seen()
         return bool(np.all(seen >= t)) and bool(np.all(np.isfinite(self._positions)))
 
+    def unseen_since(self, t: float) -> list[str]:
+        """Names of the joints with no position report after monotonic time ``t``."""
+        return [
+            name
+            for bus in self.buses
+            for name, seen in zip(bus.joint_names, bus.last_seen(), strict=True)
+            if not seen >= t
+        ]
+
     def lost_joints(self) -> list[str]:
         return [name for bus in self.buses for name in bus.lost()]
 
@@ -126,6 +148,10 @@ class Hardware:
     def __enter__(self) -> Hardware:
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
         self.close()

@@ -16,7 +16,7 @@ import numpy as np
 
 from controllers.locomotion import Attitude, Command, Locomotion
 from firmware_host.clock import DeadlineClock, LoopStats, TickTiming
-from firmware_host.commanding import CommandRefused, Intent, apply_command
+from firmware_host.commanding import CommandRefusedError, Intent, apply_command
 from firmware_host.description.model import RobotDescription
 from firmware_host.hardware import Hardware
 from firmware_host.modes import DRIVEN_MODES, Event, Mode, next_mode
@@ -28,6 +28,8 @@ from firmware_host.service_io import ServiceLinks
 # Shutdown (SIGTERM/SIGINT) walks the robot down: stop, stand, rest, unload. If that has
 # not finished after this long the joints are unloaded where they are.
 SHUTDOWN_TIMEOUT_S = 12.0
+# Every joint must report its position this soon after entering init, or it is a fault.
+INIT_TIMEOUT_S = 2.0
 
 
 @dataclass
@@ -43,18 +45,23 @@ class RunSummary:
 class Service:
     """Owns the tick: collect, commands, control, safety, write, publish, notify."""
 
-    def __init__(self, description: RobotDescription, hardware: Hardware,
-                 locomotion: Locomotion, links: ServiceLinks,
-                 notifier: Notifier | None = None,
-                 log: Callable[[str, str], None] | None = None) -> None:
+    def __init__(
+        self,
+        description: RobotDescription,
+        hardware: Hardware,
+        locomotion: Locomotion,
+        links: ServiceLinks,
+        *,
+        notifier: Notifier | None = None,
+    ) -> None:
         self.description = description
         self.hardware = hardware
         self.locomotion = locomotion
         self.links = links
         self.notifier = notifier or Notifier.from_environment()
         self._watchdog = Watchdog(self.notifier)
-        self._log_sink = log
         self.period = 1.0 / description.rate_hz
+        self._ticks_per_s = max(1, round(description.rate_hz))
         self.clock = DeadlineClock(self.period)
         self.stats = LoopStats(self.period)
         lower = np.array([j.lower for j in description.joints])
@@ -69,30 +76,32 @@ class Service:
         self.t = 0.0
         self.summary = RunSummary()
         self._ramp: PoseRamp | None = None
-        self._init_since = 0.0
+        self._init_since = 0.0  # monotonic s: positions must be newer than this
+        self._init_t = 0.0  # service time when init began
+        self._now = 0.0
         self._stopping_requested = False
         self._shutdown_started: float | None = None
         self._imu_was_stale = False
 
     # ----------------------------------------------------------------- life cycle
-    def run(self, duration: float | None = None,
-            commands_at: dict[int, tuple[str, dict[str, object]]] | None = None) -> RunSummary:
+    def run(
+        self, duration: float | None = None, script: Callable[[Service], None] | None = None
+    ) -> RunSummary:
         """Run until a signal (or ``duration`` seconds), then walk the robot down and return.
 
-        ``commands_at`` maps tick numbers to ``(verb, args)`` applied as if an operator had
-        sent them (``gaitd sim --gait``); the link's commands arrive the same way.
+        ``script(service)`` runs at the start of every tick, before the operator's
+        commands; it may call :meth:`command` (``gaitd sim`` starts walking this way).
         """
         previous = {s: signal.signal(s, self._on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
         try:
             self.notifier.ready(f"mode {self.mode.value}")
             start = time.monotonic()
             while True:
-                timing = self.clock.wait()
+                timing = self.clock.wait(self.hardware.serve)
                 if duration is not None and timing.wake_ns / 1e9 - start >= duration:
                     self.request_shutdown()
-                scripted = (commands_at or {}).get(self.tick)
-                if scripted is not None:
-                    self._command(*scripted)
+                if script is not None:
+                    script(self)
                 self._tick(timing)
                 work_ns = time.monotonic_ns() - timing.wake_ns
                 self.stats.record(timing, work_ns)
@@ -123,17 +132,18 @@ class Service:
     # ----------------------------------------------------------------- the tick
     def _tick(self, timing: TickTiming) -> None:
         now = timing.wake_ns / 1e9
+        self._now = now
         dt = timing.dt_s
         self.t += dt
-        self.hardware.collect(now)                                   # 1. collect
-        for command in self.links.poll_commands():                   # 2. commands
-            command.answer(*self._command(command.verb, command.args))
+        self.hardware.collect(now)  # 1. collect
+        for command in self.links.poll_commands():  # 2. commands
+            command.answer(*self.command(command.verb, command.args))
         self._shutdown_step()
-        target, velocity = self._control(dt)                         # 3. control
-        safe = self.safety.apply(target, dt)                         # 4. safety
-        self._write(safe, velocity, now)                             # 5. write
-        self.links.publish(self, timing, safe)                       # 6. publish, record
-        self._watchdog.tick(now)                                     # 7. notify
+        target, velocity = self._control(dt)  # 3. control
+        safe = self.safety.apply(target, dt)  # 4. safety
+        self._write(safe, velocity, now)  # 5. write
+        self.links.publish(self, timing, safe)  # 6. publish, record
+        self._watchdog.tick(now)  # 7. notify
         self._apply_fault_policy()
         self.tick += 1
 
@@ -141,11 +151,16 @@ class Service:
         """Joint targets and velocity feed-forward for this tick, by mode."""
         zero = np.zeros_like(self.stand_pose)
         if self.mode is Mode.INIT:
+            if self.t - self._init_t > INIT_TIMEOUT_S:
+                silent = self.hardware.unseen_since(self._init_since)
+                self._fault(f"no reply from {', '.join(silent)} within {INIT_TIMEOUT_S:g} s")
+                return self.safety.last, zero
             if self.hardware.fresh_since(self._init_since):
                 start = self.hardware.positions
                 self.safety.reset(start)
-                self._ramp = PoseRamp(self.safety.last, self.stand_pose,
-                                      self.description.standup_seconds)
+                self._ramp = PoseRamp(
+                    self.safety.last, self.stand_pose, self.description.standup_seconds
+                )
                 self._transition(Event.READY)
                 self.hardware.load()
             return self.safety.last, zero
@@ -156,8 +171,7 @@ class Service:
             return pose, zero
         if self.mode in (Mode.STAND, Mode.WALK, Mode.STOPPING):
             walking = self.mode is Mode.WALK
-            out = self.locomotion.step(dt, self._controller_command(walking),
-                                       self.attitude())
+            out = self.locomotion.step(dt, self._controller_command(walking), self.attitude())
             if self.mode is Mode.STOPPING and self.locomotion.is_stopped:
                 self._transition(Event.STOPPED)
             return out.position[0], out.velocity[0]
@@ -165,41 +179,41 @@ class Service:
 
     def _controller_command(self, walking: bool) -> Command:
         i = self.intent
-        return Command(gait=i.gait, speed=i.speed, amplitude=i.amplitude,
-                       heading=i.heading, walking=walking)
+        return Command(
+            gait=i.gait, speed=i.speed, amplitude=i.amplitude, heading=i.heading, walking=walking
+        )
 
     def attitude(self) -> Attitude | None:
         reading = self.hardware.attitude()
         stale = reading is None
         if stale != self._imu_was_stale:
             self._imu_was_stale = stale
-            self._log("warning" if stale else "info",
-                      "IMU stale: feedback off, walking on" if stale else "IMU back: feedback on")
+            self._log(
+                "warning" if stale else "info",
+                "IMU stale: feedback off, walking on" if stale else "IMU back: feedback on",
+            )
         return reading
 
     def _write(self, safe: np.ndarray, velocity: np.ndarray, now: float) -> None:
         if self.mode in DRIVEN_MODES or (
             self.mode is Mode.ESTOP and self.description.faults.estop_action == "hold"
         ):
-            gain = 1.0
-            if self.mode is Mode.STANDUP and self._ramp is not None:
-                gain = min(1.0, 0.2 + self._ramp_progress())
-            self.hardware.write(safe, velocity, now, gain_scale=gain)
+            self.hardware.write(safe, velocity, now)
         else:
             self.hardware.write_passive(now)
 
-    def _ramp_progress(self) -> float:
-        assert self._ramp is not None
-        return self._ramp.progress
-
     # ----------------------------------------------------------------- commands
-    def _command(self, verb: str, args: dict[str, object]) -> tuple[bool, int, dict[str, object] | str]:
-        """Apply one command; returns (ok, tick, state or error)."""
+    def command(
+        self, verb: str, args: dict[str, object]
+    ) -> tuple[bool, int, dict[str, object] | str]:
+        """Apply one command; returns (ok, tick it takes effect, resulting state or error).
+
+        A refused command changes nothing."""
         try:
             if verb == "gait" or "gait" in args:
                 self.locomotion.check_gait(str(args["gait"]))
             mode, intent = apply_command(self.mode, self.intent, verb, args)
-        except (CommandRefused, ValueError) as err:
+        except (CommandRefusedError, ValueError) as err:
             self.links.record_command(self.t, verb, args, ok=False, reply=str(err))
             return False, self.tick, str(err)
         self.intent = intent
@@ -218,12 +232,19 @@ class Service:
     def _enter(self, mode: Mode) -> None:
         previous, self.mode = self.mode, mode
         if mode is Mode.INIT:
-            self._init_since = self.t
+            self._init_since = self._now
+            self._init_t = self.t
         elif mode is Mode.REST:
-            self._ramp = PoseRamp(self.safety.last, self.rest_pose, self.description.standup_seconds)
+            self._ramp = PoseRamp(
+                self.safety.last, self.rest_pose, self.description.standup_seconds
+            )
         elif mode is Mode.STANDUP and previous is Mode.REST:
-            self._ramp = PoseRamp(self.safety.last, self.stand_pose, self.description.standup_seconds)
-        elif mode is Mode.UNLOADED or (mode is Mode.ESTOP and self.description.faults.estop_action == "unload"):
+            self._ramp = PoseRamp(
+                self.safety.last, self.stand_pose, self.description.standup_seconds
+            )
+        elif mode is Mode.UNLOADED or (
+            mode is Mode.ESTOP and self.description.faults.estop_action == "unload"
+        ):
             self.hardware.unload()
         self.notifier.status(f"mode {mode.value}")
         self.links.status_changed(self)
@@ -253,15 +274,18 @@ class Service:
             return
         lost = self.hardware.lost_joints()
         if lost:
-            reason = f"no reply from {', '.join(lost)}"
-            self.summary.faults.append(reason)
-            self._log("error", f"estop: {reason}")
-            self._enter(Mode.ESTOP)
+            self._fault(f"no reply from {', '.join(lost)}")
+        overruns = self.stats.snapshot().overruns
+        if overruns >= self.description.faults.overrun_burst and self.tick % self._ticks_per_s == 0:
+            self._log("warning", f"{overruns} overruns in the last second")
+
+    def _fault(self, reason: str) -> None:
+        self.summary.faults.append(reason)
+        self._log("error", f"estop: {reason}")
+        self._enter(Mode.ESTOP)
 
     def _log(self, level: str, message: str) -> None:
         self.links.log(self.t, level, message)
-        if self._log_sink is not None:
-            self._log_sink(level, message)
 
     def _stand_pose(self) -> np.ndarray:
         out = self.locomotion.stand_pose()

@@ -42,8 +42,9 @@ class ServiceLinks:
     def publish(self, service: Service, timing: TickTiming, safe: np.ndarray) -> None:
         """Per-tick telemetry and the tick record."""
 
-    def record_command(self, t: float, verb: str, args: Mapping[str, object], ok: bool,
-                       reply: Any) -> None:
+    def record_command(
+        self, t: float, verb: str, args: Mapping[str, object], ok: bool, reply: Any
+    ) -> None:
         """Keep each command and its reply (``/command`` channel)."""
 
     def status_changed(self, service: Service) -> None:

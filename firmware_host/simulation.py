@@ -35,10 +35,16 @@ def world_spec(description: RobotDescription, terrain: str = "flat") -> WorldSpe
     buses = []
     for bus in description.buses:
         joints = tuple(
-            SimJoint(index=index[j.name], device_id=j.device_id, sign=j.sign,
-                     center_units=j.center_units, zero_offset=j.zero_offset,
-                     motor_model=j.motor_model, reply_length=j.reply_length,
-                     initial=j.neutral + POWER_UP_FOLD * (j.lower - j.neutral))
+            SimJoint(
+                index=index[j.name],
+                device_id=j.device_id,
+                sign=j.sign,
+                center_units=j.center_units,
+                zero_offset=j.zero_offset,
+                motor_model=j.motor_model,
+                reply_length=j.reply_length,
+                initial=j.neutral + POWER_UP_FOLD * (j.lower - j.neutral),
+            )
             for j in description.joints_on(bus.name)
         )
         buses.append(SimBus(bus.name, bus.type, joints, bus.baud))
@@ -46,17 +52,27 @@ def world_spec(description: RobotDescription, terrain: str = "flat") -> WorldSpe
     for leg in description.legs:
         by_role = {j.role: (index[j.name], j) for j in description.joints if j.leg == leg.name}
         roles = [r for r in ("thigh", "knee", "ankle") if r in by_role]
-        legs.append(LegJoints(
-            name=leg.name, side=leg.side, position=leg.position,
-            thigh=by_role["thigh"][0], knee=by_role["knee"][0],
-            ankle=by_role["ankle"][0] if "ankle" in by_role else None,
-            neutral=tuple(by_role[r][1].neutral for r in roles),
-            direction=tuple(by_role[r][1].direction for r in roles),
-        ))
-    return WorldSpec(kind=description.kind, buses=tuple(buses), legs=tuple(legs),
-                     imu_protocol=description.imu.protocol if description.imu else None,
-                     imu_mounting=description.imu.mounting if description.imu else (0.0, 0.0, 0.0),
-                     terrain=terrain, n_joints=len(description.joints))
+        legs.append(
+            LegJoints(
+                name=leg.name,
+                side=leg.side,
+                position=leg.position,
+                thigh=by_role["thigh"][0],
+                knee=by_role["knee"][0],
+                ankle=by_role["ankle"][0] if "ankle" in by_role else None,
+                neutral=tuple(by_role[r][1].neutral for r in roles),
+                direction=tuple(by_role[r][1].direction for r in roles),
+            )
+        )
+    return WorldSpec(
+        kind=description.kind,
+        buses=tuple(buses),
+        legs=tuple(legs),
+        imu_protocol=description.imu.protocol if description.imu else None,
+        imu_mounting=description.imu.mounting if description.imu else (0.0, 0.0, 0.0),
+        terrain=terrain,
+        n_joints=len(description.joints),
+    )
 
 
 class SimulatedRobot:
@@ -66,8 +82,10 @@ class SimulatedRobot:
         context = multiprocessing.get_context("spawn")
         self._conn, child = context.Pipe()
         self._process = context.Process(
-            target=serve_world, args=(world_spec(description, terrain), child),
-            name="gaitd-sim-world", daemon=True,
+            target=serve_world,
+            args=(world_spec(description, terrain), child),
+            name="gaitd-sim-world",
+            daemon=True,
         )
         self._process.start()
         child.close()
@@ -120,8 +138,12 @@ class SimulatedRobot:
     def __enter__(self) -> SimulatedRobot:
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
         self.close()
 
 

@@ -43,14 +43,14 @@ _channel_numbers = itertools.count()
 class SimJoint:
     """One simulated joint: which device moves it and how device units map to radians."""
 
-    index: int                 # position in the joint vector
+    index: int  # position in the joint vector
     device_id: int
     sign: int = 1
-    center_units: int = CENTER_UNITS     # LX-224HV
-    zero_offset: float = 0.0             # MIT: joint angle at the motor's zero [rad]
+    center_units: int = CENTER_UNITS  # LX-224HV
+    zero_offset: float = 0.0  # MIT: joint angle at the motor's zero [rad]
     motor_model: str = "AK80-9"
     reply_length: int = 8
-    initial: float = 0.0                 # joint angle at power-up [rad]
+    initial: float = 0.0  # joint angle at power-up [rad]
 
 
 @dataclass(frozen=True)
@@ -68,10 +68,10 @@ class WorldSpec:
     legs: tuple[LegJoints, ...]
     imu_protocol: str | None = None
     imu_rate_hz: float = 100.0
-    imu_mounting: tuple[float, float, float] = (0.0, 0.0, 0.0)   # sensor on the body [rad]
+    imu_mounting: tuple[float, float, float] = (0.0, 0.0, 0.0)  # sensor on the body [rad]
     terrain: str = "flat"
     plant_rate_hz: float = 200.0
-    history_every: int = 2          # keep every n-th plant step in the history
+    history_every: int = 2  # keep every n-th plant step in the history
     n_joints: int = field(default=0)
 
 
@@ -103,25 +103,34 @@ class SimWorld:
             if bus.type == "lx224":
                 units = [j.center_units + j.sign * j.initial / UNIT_RAD for j in bus.joints]
                 self._lx[bus.name] = SimServoBus(
-                    [j.device_id for j in bus.joints], baud=bus.baud,
+                    [j.device_id for j in bus.joints],
+                    baud=bus.baud,
                     positions=[round(u) for u in units],
                 )
             else:
                 channel = f"gaitd-sim-{bus.name}-{next(_channel_numbers)}-{id(self)}"
                 vbus = can.Bus(interface="virtual", channel=channel)
                 specs = [
-                    SimMotorSpec(can_id=j.device_id, model=j.motor_model,
-                                 reply_length=j.reply_length,
-                                 position=j.sign * (j.initial - j.zero_offset), inertia=0.05,
-                                 damping=0.5)
+                    SimMotorSpec(
+                        can_id=j.device_id,
+                        model=j.motor_model,
+                        reply_length=j.reply_length,
+                        position=j.sign * (j.initial - j.zero_offset),
+                        inertia=0.05,
+                        damping=0.5,
+                    )
                     for j in bus.joints
                 ]
                 self._mit[bus.name] = (vbus, SimMitMotors(vbus, specs), channel)
         if self._mit:
             self._server = SocketcandServer({name: ch for name, (_, _, ch) in self._mit.items()})
         if self.spec.imu_protocol is not None:
-            self._imu = SimImu(self.spec.imu_protocol, self.spec.imu_rate_hz, self._attitude,
-                               mounting=self.spec.imu_mounting)
+            self._imu = SimImu(
+                self.spec.imu_protocol,
+                self.spec.imu_rate_hz,
+                self._attitude,
+                mounting=self.spec.imu_mounting,
+            )
 
     def _attitude(self) -> tuple[float, float, float]:
         s = self._plant.state
@@ -162,8 +171,11 @@ class SimWorld:
         out: dict[str, dict[str, Any]] = {n: {"port": s.port} for n, s in self._lx.items()}
         for name in self._mit:
             assert self._server is not None
-            out[name] = {"interface": "socketcand", "channel": name,
-                         "options": {"host": HOST, "port": self._server.port}}
+            out[name] = {
+                "interface": "socketcand",
+                "channel": name,
+                "options": {"host": HOST, "port": self._server.port},
+            }
         if self._imu is not None:
             out["imu"] = {"port": self._imu.port}
         return out
@@ -249,7 +261,7 @@ def serve_world(spec: WorldSpec, conn: Connection) -> None:
             except Exception as err:
                 conn.send(("error", f"{type(err).__name__}: {err}"))
     except (EOFError, OSError):
-        return      # the service went away: shut down with it
+        return  # the service went away: shut down with it
     finally:
         world.close()
 

@@ -1,0 +1,45 @@
+"""Assemble the service from a description: controller, hardware, links (``run`` and ``sim``)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from controllers.gaits import gaits_for
+from controllers.layout import JointSpec, LegSpec, RobotLayout
+from controllers.locomotion import FeedbackGains, Locomotion
+from firmware_host.description.model import RobotDescription
+from firmware_host.description.reader import ConfigError
+
+
+def layout_of(description: RobotDescription) -> RobotLayout:
+    """The controller's view of the robot (DESIGN §3): legs, joints, joint scaling."""
+    legs = tuple(LegSpec(leg.name, leg.side, leg.position) for leg in description.legs)
+    joints = tuple(
+        JointSpec(
+            j.name, j.leg, j.role, j.neutral, j.direction, j.scale, j.lower, j.upper, j.max_speed
+        )
+        for j in description.joints
+    )
+    return RobotLayout(legs, joints)
+
+
+def build_locomotion(description: RobotDescription, batch: int = 1) -> Locomotion:
+    """The controller for ``description``: its layout, the paper's presets for its legs,
+    and the description's feedback gains where it gives them (``[feedback.<gait>]``)."""
+    layout = layout_of(description)
+    gaits = gaits_for(layout)
+    for gait, gains in description.feedback:
+        if gait not in gaits:
+            raise ConfigError(
+                description.source,
+                f"feedback.{gait}",
+                f"unknown gait; known gaits: {', '.join(gaits)}",
+            )
+        gaits[gait] = replace(gaits[gait], gains=FeedbackGains(gains.kp, gains.kr, gains.ky))
+    if description.default_gait not in gaits:
+        raise ConfigError(
+            description.source,
+            "robot.default_gait",
+            f"{description.default_gait!r} is not one of: {', '.join(gaits)}",
+        )
+    return Locomotion(layout, gaits, batch=batch, gait=description.default_gait)

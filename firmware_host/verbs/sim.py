@@ -1,0 +1,113 @@
+"""``gaitd sim``: the service on a simulated robot, over the same drivers and transports."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import replace
+
+from drivers.errors import DeviceError
+from firmware_host.description.load import (
+    SHIPPED_ROBOTS,
+    load_description,
+    shipped_description_path,
+)
+from firmware_host.description.reader import ConfigError
+from firmware_host.runner import print_summary, run_service
+from firmware_host.service import Service
+from firmware_host.service_io import ServiceLinks
+from firmware_host.simulation import SimulatedRobot, SimulationError
+from sim_stub.terrain import TERRAINS
+
+DEFAULT_DURATION_S = 12.0
+
+
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    parser = subparsers.add_parser(
+        "sim",
+        help="run the service on a simulated robot (the default: hexapod, tripod gait)",
+        description=(
+            "Run the gaitd service - the same loop, state machine, safety, sd_notify and "
+            "signal handling as 'gaitd run' - on simulated hardware: LX-224HV servos on "
+            "pseudo-terminals, MIT motors behind a socketcand server on 127.0.0.1, a "
+            "simulated IMU, and a kinematic body. It stands up, walks in the chosen gait "
+            "and, after --duration seconds (or Ctrl-C), stops, rests, unloads and prints "
+            "a summary."
+        ),
+    )
+    parser.add_argument(
+        "--robot",
+        choices=SHIPPED_ROBOTS,
+        default="hexapod",
+        help="shipped robot description to simulate (default hexapod)",
+    )
+    parser.add_argument(
+        "--config", metavar="FILE", help="simulate this robot description instead of a shipped one"
+    )
+    parser.add_argument("--gait", help="gait to walk in (default: the description's)")
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=DEFAULT_DURATION_S,
+        metavar="S",
+        help=f"seconds before the walk-down starts (default {DEFAULT_DURATION_S:g})",
+    )
+    parser.add_argument(
+        "--rate",
+        type=float,
+        metavar="HZ",
+        help="control rate, overriding the description's robot.rate_hz",
+    )
+    parser.add_argument(
+        "--terrain",
+        choices=sorted(TERRAINS),
+        default="flat",
+        help="ground the body walks on: flat, or the paper's slope device",
+    )
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        path = args.config or shipped_description_path(args.robot)
+        description = load_description(path)
+        if args.rate is not None:
+            if not 1.0 <= args.rate <= 2000.0:
+                raise ConfigError(str(path), "--rate", f"{args.rate} is outside [1, 2000] Hz")
+            description = replace(description, rate_hz=args.rate)
+        gait = args.gait or description.default_gait
+    except (ConfigError, ValueError) as err:
+        print(f"gaitd sim: {err}", file=sys.stderr)
+        return 2
+    if args.duration <= 0:
+        print("gaitd sim: --duration must be positive", file=sys.stderr)
+        return 2
+    walked = False
+
+    def walk_once_standing(service: Service) -> None:
+        nonlocal walked
+        if not walked and service.mode.value == "stand":
+            walked = True
+            ok, _, reply = service.command("walk", {"gait": gait})
+            if not ok:
+                print(f"gaitd sim: {reply}", file=sys.stderr)
+                service.request_shutdown()
+
+    links = ServiceLinks()
+    try:
+        with SimulatedRobot(description, terrain=args.terrain) as robot:
+            print(
+                f"gaitd sim: {description.robot_id} at {description.rate_hz:g} Hz, "
+                f"gait {gait}, {args.duration:g} s on {args.terrain} ground",
+                file=sys.stderr,
+            )
+            summary = run_service(
+                robot.description, links, duration=args.duration, script=walk_once_standing
+            )
+    except (SimulationError, DeviceError) as err:
+        print(f"gaitd sim: {err}", file=sys.stderr)
+        return 1
+    finally:
+        links.close()
+    print_summary(summary)
+    return 0 if not summary.faults else 1
