@@ -18,6 +18,9 @@ from firmware_host import __version__
 VERB_MODULES: tuple[str, ...] = (
     "firmware_host.verbs.sim",
     "firmware_host.verbs.demo",
+    "firmware_host.verbs.cmd",
+    "firmware_host.verbs.watch",
+    "firmware_host.verbs.list",
 )
 
 
