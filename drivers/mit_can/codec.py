@@ -37,6 +37,7 @@ _SPECIAL_PREFIX = b"\xff" * 7
 # A command with every other field at its maximum and torque code 0xFFC–0xFFE would read
 # as a special frame; its torque code is lowered to this (1–3 LSB, < 0.03 N·m at T_MAX 18).
 _T_CODE_BELOW_SPECIAL = 0xFFB
+_ALL_MAX_BUT_TORQUE = 0xFFFF_FFFF_FFFF_F000
 
 ERROR_NAMES: dict[int, str] = {
     0: "ok",
@@ -121,20 +122,10 @@ def pack_command_codes(p: int, v: int, kp: int, kd: int, t: int) -> bytes:
     If the result would be a special frame (every field at its maximum), the torque code
     is lowered so that the motor still reads it as a command.
     """
-    if p == 0xFFFF and v == kp == kd == 0xFFF and 0xFFC <= t <= 0xFFE:
+    word = (p << 48) | (v << 36) | (kp << 24) | (kd << 12)
+    if word == _ALL_MAX_BUT_TORQUE and 0xFFC <= t <= 0xFFE:
         t = _T_CODE_BELOW_SPECIAL
-    return bytes(
-        (
-            p >> 8,
-            p & 0xFF,
-            v >> 4,
-            ((v & 0xF) << 4) | (kp >> 8),
-            kp & 0xFF,
-            kd >> 4,
-            ((kd & 0xF) << 4) | (t >> 8),
-            t & 0xFF,
-        )
-    )
+    return (word | t).to_bytes(8, "big")
 
 
 def pack_command(

@@ -40,33 +40,50 @@ ArrayLike = npt.ArrayLike
 # Frames drained per collect at most, so that a flooded bus cannot stall the tick
 # (a 1 Mbit/s bus carries at most ~8 000 frames/s, 16 per 2 ms tick).
 MAX_FRAMES_PER_COLLECT = 64
+_finite = math.isfinite
 
 
 class _Encoder:
     """Joint-unit command → frame for one motor, with the position code held in limits.
 
     The position code is clamped to the codes whose decoded value lies inside the joint
-    limits, so even the firmware's truncation cannot put a target outside them.
+    limits, so even the firmware's truncation cannot put a target outside them. Written
+    flat because it runs once per motor per tick.
     """
 
-    __slots__ = ("_kd", "_kp", "_p", "_t", "_v", "lower", "p_hi", "p_lo", "sign", "upper", "zero")
+    __slots__ = (
+        "k_kd",
+        "k_kp",
+        "k_p",
+        "k_t",
+        "k_v",
+        "kd_max",
+        "kp_max",
+        "lower",
+        "p_hi",
+        "p_lo",
+        "p_max",
+        "sign",
+        "t_max",
+        "upper",
+        "v_max",
+        "zero",
+    )
 
     def __init__(self, joint: MotorJoint) -> None:
         lim = joint.motor_limits
         self.sign = joint.sign
         self.zero = joint.zero_offset
         self.lower, self.upper = joint.lower, joint.upper
-        self._p = (lim.p_max, ((1 << P_BITS) - 1) / (2 * lim.p_max))
-        self._v = (lim.v_max, ((1 << V_BITS) - 1) / (2 * lim.v_max))
-        self._kp = (lim.kp_max, ((1 << KP_BITS) - 1) / lim.kp_max)
-        self._kd = (lim.kd_max, ((1 << KD_BITS) - 1) / lim.kd_max)
-        self._t = (lim.t_max, ((1 << T_BITS) - 1) / (2 * lim.t_max))
-
-        def joint_of(code: int) -> float:
-            return joint.to_joint(uint_to_float(code, -lim.p_max, lim.p_max, P_BITS))
+        self.p_max, self.k_p = lim.p_max, ((1 << P_BITS) - 1) / (2 * lim.p_max)
+        self.v_max, self.k_v = lim.v_max, ((1 << V_BITS) - 1) / (2 * lim.v_max)
+        self.kp_max, self.k_kp = lim.kp_max, ((1 << KP_BITS) - 1) / lim.kp_max
+        self.kd_max, self.k_kd = lim.kd_max, ((1 << KD_BITS) - 1) / lim.kd_max
+        self.t_max, self.k_t = lim.t_max, ((1 << T_BITS) - 1) / (2 * lim.t_max)
 
         def inside(code: int) -> bool:
-            return 0 <= code <= 0xFFFF and joint.lower <= joint_of(code) <= joint.upper
+            q = joint.to_joint(uint_to_float(code, -lim.p_max, lim.p_max, P_BITS))
+            return 0 <= code <= 0xFFFF and joint.lower <= q <= joint.upper
 
         # The mapping is monotonic: search a few codes around each limit's raw code.
         a, b = sorted(self._raw_p_code(q) for q in (joint.lower, joint.upper))
@@ -77,24 +94,38 @@ class _Encoder:
         self.p_lo, self.p_hi = lo, hi
 
     def _raw_p_code(self, q: float) -> int:
-        p_max, k = self._p
-        return int((self.sign * (q - self.zero) + p_max) * k)
+        return int((self.sign * (q - self.zero) + self.p_max) * self.k_p)
 
     def frame(self, q: float, v: float, kp: float, kd: float, t: float) -> bytes:
         """Command frame for joint position ``q`` [rad], velocity ``v`` [rad/s], gains
         ``kp`` [N·m/rad] / ``kd`` [N·m·s/rad] and feed-forward torque ``t`` [N·m]; all
-        finite, gains ≥ 0. Velocity, torque and gains are clamped to the motor's ranges."""
+        finite, gains ≥ 0. Velocity, torque and gains are clamped to the motor's ranges.
+        (If-chains rather than min/max: half the time in CPython.)"""
         s = self.sign
-        q = min(max(q, self.lower), self.upper)  # keeps huge values finite in the scaling
-        p_code = min(max(self._raw_p_code(q), self.p_lo), self.p_hi)
-        v_max, kv = self._v
-        v_code = int((min(max(s * v, -v_max), v_max) + v_max) * kv)
-        kp_max, kkp = self._kp
-        kd_max, kkd = self._kd
-        t_max, kt = self._t
-        t_code = int((min(max(s * t, -t_max), t_max) + t_max) * kt)
+        if q < self.lower:  # clamping q first keeps huge values finite in the scaling
+            q = self.lower
+        elif q > self.upper:
+            q = self.upper
+        p = int((s * (q - self.zero) + self.p_max) * self.k_p)
+        if p < self.p_lo:
+            p = self.p_lo
+        elif p > self.p_hi:
+            p = self.p_hi
+        m, x = self.v_max, s * v
+        if x < -m:
+            x = -m
+        elif x > m:
+            x = m
+        v_code = int((x + m) * self.k_v)
+        kp = min(kp, self.kp_max)
+        kd = min(kd, self.kd_max)
+        m, x = self.t_max, s * t
+        if x < -m:
+            x = -m
+        elif x > m:
+            x = m
         return pack_command_codes(
-            p_code, v_code, int(min(kp, kp_max) * kkp), int(min(kd, kd_max) * kkd), t_code
+            p, v_code, int(kp * self.k_kp), int(kd * self.k_kd), int((x + m) * self.k_t)
         )
 
 
@@ -127,6 +158,7 @@ class MitCanDriver:
         self._tracks = [MotorTrack(j) for j in joints]
         self._by_id = {j.can_id: t for j, t in zip(joints, self._tracks, strict=True)}
         self._encoders = [_Encoder(j) for j in joints]
+        self._framers = [e.frame for e in self._encoders]
         self._bus_track = BusTrack()
         self._walk_kp = [j.kp for j in joints]
         self._walk_kd = [j.kd for j in joints]
@@ -206,7 +238,8 @@ class MitCanDriver:
         kds = self._walk_kd if kd is None else _vector("kd", kd, n, scalar_ok=True, gain=True)
         ts = self._zeros if torque is None else _vector("torque", torque, n, scalar_ok=True)
         frames = [
-            enc.frame(q[i], v[i], kps[i], kds[i], ts[i]) for i, enc in enumerate(self._encoders)
+            frame(a, b, c, d, e)
+            for frame, a, b, c, d, e in zip(self._framers, q, v, kps, kds, ts, strict=True)
         ]
         self._write(frames)
         self.last_send = now
@@ -323,15 +356,18 @@ def _vector(
     name: str, value: ArrayLike, n: int, *, scalar_ok: bool, gain: bool = False
 ) -> list[float]:
     """``value`` as ``n`` finite floats (a scalar broadcasts if ``scalar_ok``)."""
-    arr = np.asarray(value, dtype=np.float64)
-    if arr.ndim == 0 and scalar_ok:
-        values = [float(arr)] * n
-    elif arr.shape == (n,):
-        values = arr.tolist()
+    if type(value) is np.ndarray and value.shape == (n,) and value.dtype == np.float64:
+        values: list[float] = value.tolist()  # the loop's usual case, without a copy
     else:
-        raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
+        arr = np.asarray(value, dtype=np.float64)
+        if arr.ndim == 0 and scalar_ok:
+            values = [float(arr)] * n
+        elif arr.shape == (n,):
+            values = arr.tolist()
+        else:
+            raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
     for x in values:
-        if not math.isfinite(x):
+        if not _finite(x):
             raise ValueError(f"{name} must be finite, got {values}")
         if gain and x < 0.0:
             raise ValueError(f"{name} must be >= 0, got {values}")

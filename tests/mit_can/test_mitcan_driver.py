@@ -98,7 +98,7 @@ def test_targets_outside_the_limits_are_clamped_on_the_wire(rig: RigFactory) -> 
 @given(
     sign=st.sampled_from([1, -1]),
     zero=st.floats(-3, 3),
-    lower=st.floats(-9, 9),
+    lower=st.floats(-6, 6),  # with zero and width: motor positions within ±12 rad
     width=st.floats(0.01, 3),
     q=st.floats(allow_nan=False, allow_infinity=False),
 )

@@ -1,0 +1,31 @@
+"""The CAN + IMU benchmark still runs (``--quick``); its numbers are not asserted."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_bench_can_imu_quick_prints_its_table() -> None:
+    result = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "bench_can_imu.py"), "--quick"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+        cwd=ROOT,
+    )
+    assert result.returncode == 0, result.stderr
+    out = result.stdout
+    for row in (
+        "burst, CPU (collect + send)",
+        "python-can virtual bus alone",
+        "lock-step baseline, wall",
+        "wire: one leg's burst, worst case",
+    ):
+        assert row in out
+    assert "× burst" in out and "× target" in out
+    assert "IMU" in out
