@@ -2,16 +2,17 @@
 
 For n oscillators in a chain, with a leading batch axis on every state array:
 
-    φ̇ = ω + diag(μ)·L·φ + diag(μ)·B₀·ϑ                  (Eq. 1–3)
+    φ̇ = Ω + diag(μ)·L·φ + diag(μ)·B₀·ϑ                  (Eq. 1–3)
     r̈ = a·(a/4·(R − r) − ṙ),   c̈ = a·(a/4·(C − c) − ċ)   (Eq. 1, per oscillator a_i)
 
 L is the chain Laplacian (the paper's M without μ) and B₀ the ±1 band (the paper's N).
 μ multiplies the Θ̃ term: the paper prints N without μ, which makes the phase differences
-settle at Θ̃/μ, equal to Θ̃ only for μ = 1 (DESIGN §3). ϑ is the desired phase-difference
-vector Θ̃ passed through the same critically damped filter as R and C (rate
-``pattern_rate``): a gait change moves ϑ smoothly instead of kicking every phase at
-once. At rest ϑ = Θ̃ and the network is exactly Eq. 1. The duty factor β of the
-BI-GD-CPG warp (Eq. 4, :mod:`controllers.duty`) follows the same filter.
+settle at Θ̃/μ, equal to Θ̃ only for μ = 1 (DESIGN §3). Ω and ϑ are the frequency ω and
+the desired phase differences Θ̃ passed through the same critically damped filter as R
+and C, at the rate ``pattern_rate``, and so is the duty factor β of the BI-GD-CPG warp
+(Eq. 4, :mod:`controllers.duty`): a gait change then moves the whole gait pattern
+together and smoothly instead of kicking every phase at once. At rest Ω = ω, ϑ = Θ̃ and
+the network is exactly Eq. 1.
 
 Phase offsets are lags (DESIGN §3): an oscillator with offset ψ reaches each point of its
 cycle ψ/ω after one with offset 0, so neighbours target Θ̃_i = ψ_{i+1} − ψ_i. Between
@@ -39,15 +40,17 @@ from controllers.exact import critically_damped, discretize
 FloatArray = npt.NDArray[np.float64]
 ArrayLike = float | npt.ArrayLike
 
-# dt on this grid (time units) use a cached propagator directly; any other dt uses the
-# propagator of the nearest grid point and a Taylor series over the remainder
-# |δ| ≤ _GRID/2, so the result depends on dt alone (bit-exact replay) and jittered tick
-# lengths do not each need a matrix exponential.
-_GRID_PER_UNIT = 10_000
-_TAYLOR_ORDER = 6
-_CACHE_SIZE = 64
+# dt on this grid (1e-5 time units) use a cached propagator directly; any other dt uses
+# the propagator of the nearest grid point and a Taylor series of e^{Aδ} over the
+# remainder |δ| ≤ 5e-6, truncated where its remainder bound falls below 1e-17. The result
+# depends on dt alone (bit-exact replay) and jittered tick lengths from a real clock do
+# not each need a matrix exponential.
+_GRID_PER_UNIT = 100_000
+_MAX_ORDER = 8
+_TAYLOR_TOL = 1e-17
+_CACHE_SIZE = 32
 _WRAP_AT = 2.0 * math.pi * 1024.0  # common 2π shift keeps phases small (L·1 = 0)
-_SETTLED = 1e-13
+_SETTLED = 1e-12
 
 
 def _rates(name: str, value: ArrayLike, n: int) -> FloatArray:
@@ -79,6 +82,7 @@ class CPGState:
     state: FloatArray
     rate: FloatArray
     inputs: FloatArray
+    lags: FloatArray
     mu: FloatArray
     a: FloatArray
     pattern_rate: float
@@ -89,7 +93,7 @@ class GDCPG:
     """A batch of chain GD-CPG networks (module docstring).
 
     ``n`` oscillators, ``mu`` and ``a`` scalars or (n,) arrays [1/time], ``batch`` ≥ 1
-    independent copies. ``pattern_rate`` [1/time] filters Θ̃ and β (default: min a).
+    independent copies. ``pattern_rate`` [1/time] filters ω, Θ̃ and β (default: min a).
     """
 
     def __init__(self, n: int, mu: ArrayLike, a: ArrayLike, batch: int = 1, *,
@@ -102,7 +106,7 @@ class GDCPG:
             raise ValueError(f"amplitude_channels must be an int ≥ 1, got {amplitude_channels!r}")
         self.n, self.batch, self.channels = n, batch, amplitude_channels
         k = amplitude_channels
-        # State z: φ | r (k·n) | ṙ (k·n) | c | ċ | ϑ (n−1) | ϑ̇ (n−1)
+        # State z: φ | r (k·n) | ṙ (k·n) | c | ċ | ϑ (n−1) | ϑ̇ (n−1) | Ω | Ω̇
         self._sl_phi = slice(0, n)
         self._sl_r = slice(n, n + k * n)
         self._sl_rd = slice(n + k * n, n + 2 * k * n)
@@ -110,16 +114,23 @@ class GDCPG:
         self._sl_c, self._sl_cd = slice(o, o + n), slice(o + n, o + 2 * n)
         o += 2 * n
         self._sl_th, self._sl_thd = slice(o, o + n - 1), slice(o + n - 1, o + 2 * (n - 1))
-        self.dim = o + 2 * (n - 1)
+        o += 2 * (n - 1)
+        self._sl_om, self._sl_omd = slice(o, o + n), slice(o + n, o + 2 * n)
+        self.dim = o + 2 * n
         # Inputs u: ω | R (k·n) | C | Θ̃ (n−1)
         self._in_omega = slice(0, n)
         self._in_R = slice(n, n + k * n)
         self._in_C = slice(n + k * n, 2 * n + k * n)
         self._in_theta = slice(2 * n + k * n, 3 * n + k * n - 1)
-        self._inputs = np.zeros((batch, 3 * n + k * n - 1))
-        # Two buffers [z | ż] alternate so the step is one matmul into the spare one.
-        self._bufs = [np.zeros((batch, 2 * self.dim)) for _ in range(2)]
-        self._cur = 0
+        self.inputs_dim = m = 3 * n + k * n - 1
+        # [u | z | ż] lives in one buffer, so the read-only views below stay valid; a step
+        # is one matmul of [u | z] into the scratch buffer [z' | ż'] and a copy back.
+        self._buf = np.zeros((batch, m + 2 * self.dim))
+        self._scratch = np.zeros((batch, 2 * self.dim))
+        self._inputs = self._buf[:, :m]
+        self._lags = np.zeros((batch, n))  # target lags as given, before unwrapping
+        self._make_views()
+        self._warp = duty.DutyWarp()
         self._beta = self._beta_target = 0.5
         self._beta_rate = 0.0
         self._set_rates(_rates("mu", mu, n), _rates("a", a, n), pattern_rate)
@@ -139,8 +150,7 @@ class GDCPG:
             raise ValueError(f"pattern_rate must be finite and > 0, got {pattern_rate!r}")
         self._mu, self._a, self._pattern_rate = mu, a, float(rate)
         self._build_system()
-        self._props: dict[int, tuple[FloatArray, FloatArray]] = {}
-        self._forcing: dict[int, FloatArray] = {}
+        self._props: dict[int, FloatArray] = {}
         self._refresh_rate()
 
     def _build_system(self) -> None:
@@ -153,10 +163,10 @@ class GDCPG:
             lap[i, i + 1] = lap[i + 1, i] = 1.0
             band[i, i], band[i + 1, i] = 1.0, -1.0
         a_mat = np.zeros((d, d))
-        b_mat = np.zeros((d, self._inputs.shape[1]))
+        b_mat = np.zeros((d, self.inputs_dim))
         a_mat[self._sl_phi, self._sl_phi] = self._mu[:, None] * lap
         a_mat[self._sl_phi, self._sl_th] = self._mu[:, None] * band
-        b_mat[self._sl_phi, self._in_omega] = np.eye(n)
+        a_mat[self._sl_phi, self._sl_om] = np.eye(n)
 
         def filt(pos: int, vel: int, inp: int, rate: float) -> None:
             a_mat[pos, vel] = 1.0
@@ -174,12 +184,17 @@ class GDCPG:
         for i in range(n - 1):
             filt(self._sl_th.start + i, self._sl_thd.start + i, self._in_theta.start + i,
                  self._pattern_rate)
+        for i in range(n):
+            filt(self._sl_om.start + i, self._sl_omd.start + i, self._in_omega.start + i,
+                 self._pattern_rate)
         self._a_mat, self._b_mat = a_mat, b_mat
-        # Powers of A for the Taylor remainder: ż·(Aᵀ)^j, j = 0 … order.
+        # Powers of A for the Taylor remainder: ż·(Aᵀ)^j, j = 0 … _MAX_ORDER, and the
+        # 1-norm of the augmented [[A, B], [0, 0]] that bounds the series' remainder.
         powers = [np.eye(d)]
-        for _ in range(_TAYLOR_ORDER):
+        for _ in range(_MAX_ORDER):
             powers.append(powers[-1] @ a_mat.T)
         self._powers = np.concatenate(powers, axis=1)
+        self._norm = float(np.abs(np.concatenate([a_mat, b_mat], axis=1)).sum(axis=0).max())
 
     def set_targets(self, omega: ArrayLike, R: ArrayLike, C: ArrayLike, offsets: ArrayLike,
                     duty: float = 0.5) -> None:
@@ -200,24 +215,29 @@ class GDCPG:
         lags = _target("offsets", offsets, (b, n))
         if not (isinstance(duty, int | float) and math.isfinite(duty) and 0.0 < duty < 1.0):
             raise ValueError(f"duty must be a number in (0, 1), got {duty!r}")
-        z = self._z
         current = np.zeros((b, n))
-        np.cumsum(z[:, self._sl_th], axis=1, out=current[:, 1:])  # lag of i behind 0
-        wanted = lags - lags[:, :1]
-        wanted += 2.0 * math.pi * np.round((current - wanted) / (2.0 * math.pi))
+        np.cumsum(self._pattern, axis=1, out=current[:, 1:])  # lag of i behind 0
         self._inputs[:, self._in_omega] = omega_a
         self._inputs[:, self._in_R] = r_a.reshape(b, k * n)
         self._inputs[:, self._in_C] = c_a
-        self._inputs[:, self._in_theta] = np.diff(wanted, axis=1)
+        self._lags[...] = lags
+        self._inputs[:, self._in_theta] = self._nearest_pattern(current)
         self._beta_target = float(duty)
-        self._forcing.clear()
         self._refresh_rate()
+
+    def _nearest_pattern(self, current: FloatArray) -> FloatArray:
+        """Θ̃ for the target lags, each taken mod 2π nearest the ``current`` lags (b, n)."""
+        wanted = self._lags - self._lags[:, :1]
+        wanted += 2.0 * math.pi * np.round((current - wanted) / (2.0 * math.pi))
+        pattern: FloatArray = np.diff(wanted, axis=1)
+        return pattern
 
     def reset(self, phase: ArrayLike, amplitude: ArrayLike = 0.0, offset: ArrayLike = 0.0) -> None:
         """Start from ``phase`` [rad], ``amplitude`` and ``offset`` at rest.
 
-        Shapes broadcast to (batch, n) (amplitude: (batch, channels, n)). The lag
-        pattern ϑ and β start at their targets, velocities at zero.
+        Shapes broadcast to (batch, n) (amplitude: (batch, channels, n)). Ω, ϑ and β
+        start at their targets, velocities at zero; the target lags are taken mod 2π
+        nearest the lags of ``phase``.
         """
         b, n, k = self.batch, self.n, self.channels
         phi = _target("phase", phase, (b, n))
@@ -228,7 +248,9 @@ class GDCPG:
         z[:, self._sl_phi] = phi
         z[:, self._sl_r] = amp.reshape(b, k * n)
         z[:, self._sl_c] = off
+        self._inputs[:, self._in_theta] = self._nearest_pattern(phi[:, :1] - phi)
         z[:, self._sl_th] = self._inputs[:, self._in_theta]
+        z[:, self._sl_om] = self._inputs[:, self._in_omega]
         self._beta, self._beta_rate = self._beta_target, 0.0
         self._refresh_rate()
 
@@ -242,39 +264,42 @@ class GDCPG:
         prop = self._props.get(grid)
         if prop is None:
             prop = self._propagator(base, grid)
-        forcing = self._forcing.get(grid)
-        if forcing is None:
-            forcing = self._inputs @ prop[1]
-            self._forcing[grid] = forcing
-        src = self._bufs[self._cur]
-        self._cur ^= 1
-        dst = self._bufs[self._cur]
-        np.matmul(src[:, : self.dim], prop[0], out=dst)
-        dst += forcing
+        nxt = self._scratch
+        np.matmul(self._uz, prop, out=nxt)
         remainder = dt - base
         if remainder != 0.0:
-            self._taylor(dst, remainder)
-        if abs(dst[0, 0]) > _WRAP_AT:
-            dst[:, : self.n] -= (2.0 * math.pi) * np.floor(dst[:, :1] / (2.0 * math.pi))
+            self._taylor(nxt, remainder)
+        if abs(nxt[0, 0]) > _WRAP_AT:
+            nxt[:, : self.n] -= (2.0 * math.pi) * np.floor(nxt[:, :1] / (2.0 * math.pi))
+        self._zz[...] = nxt
         if self._beta_rate != 0.0 or self._beta != self._beta_target:
             self._step_beta(dt)
 
-    def _propagator(self, base: float, grid: int) -> tuple[FloatArray, FloatArray]:
+    def _propagator(self, base: float, grid: int) -> FloatArray:
+        """[u | z] → [z(t+dt) | ż(t+dt)] for dt = ``base``, as one matrix."""
         e, f = discretize(self._a_mat, self._b_mat, base)
-        # One matmul yields z(t+dt) and ż(t+dt) = A·z + B·u.
-        state_t = np.concatenate([e.T, (self._a_mat @ e).T], axis=1)
-        input_t = np.concatenate([f.T, (self._a_mat @ f + self._b_mat).T], axis=1)
+        a_mat = self._a_mat
+        prop = np.concatenate([
+            np.concatenate([f.T, (a_mat @ f + self._b_mat).T], axis=1),
+            np.concatenate([e.T, (a_mat @ e).T], axis=1),
+        ])
         if len(self._props) >= _CACHE_SIZE:
             self._props.pop(next(iter(self._props)))
-        prop = (state_t, input_t)
         self._props[grid] = prop
         return prop
 
     def _taylor(self, buf: FloatArray, delta: float) -> None:
         """Advance ``buf`` = [z | ż] by a small ``delta``: z += Σ δᵏ/k!·A^{k−1}·ż."""
-        d, order = self.dim, _TAYLOR_ORDER
-        derivs = (buf[:, d:] @ self._powers).reshape(self.batch, order + 1, d)
-        coef = np.zeros((2, order + 1))
+        d = self.dim
+        x, order, term = self._norm * abs(delta), 1, self._norm * abs(delta)
+        while order < _MAX_ORDER:  # remainder ≤ (ν|δ|)^{K+1}/(K+1)! relative
+            term *= x / (order + 1)
+            if term <= _TAYLOR_TOL:
+                break
+            order += 1
+        width = (order + 1) * d
+        derivs = (buf[:, d:] @ self._powers[:, :width]).reshape(self.batch, order + 1, d)
+        coef = np.empty((2, order + 1))
         term = 1.0
         for j in range(order + 1):
             coef[1, j] = term  # ż(t+δ) = Σ_j δ^j/j!·A^j ż
@@ -294,61 +319,67 @@ class GDCPG:
 
     def _refresh_rate(self) -> None:
         """Recompute ż for the current z (after a reset, restore or target change)."""
-        buf = self._bufs[self._cur]
-        d = self.dim
-        buf[:, d:] = buf[:, :d] @ self._a_mat.T + self._inputs @ self._b_mat.T
+        self._zrate[...] = self._z @ self._a_mat.T + self._inputs @ self._b_mat.T
 
     # ------------------------------------------------------------------ state
-    @property
-    def _z(self) -> FloatArray:
-        return self._bufs[self._cur][:, : self.dim]
+    def _make_views(self) -> None:
+        b, k, n, d, m = self.batch, self.channels, self.n, self.dim, self.inputs_dim
 
-    def _view(self, sl: slice, rate: bool = False) -> FloatArray:
-        buf = self._bufs[self._cur]
-        start = self.dim if rate else 0
-        view = buf[:, start + sl.start: start + sl.stop]
-        view.flags.writeable = False
-        return view
+        def view(sl: slice, rate: bool = False) -> FloatArray:
+            start = m + (d if rate else 0)
+            out = self._buf[:, start + sl.start: start + sl.stop]
+            out.flags.writeable = False
+            return out
 
+        self._uz = self._buf[:, : m + d]
+        self._zz = self._buf[:, m:]
+        self._z, self._zrate = self._buf[:, m: m + d], self._buf[:, m + d:]
+        self._phase, self._phase_rate = view(self._sl_phi), view(self._sl_phi, rate=True)
+        self._amps = view(self._sl_r).reshape(b, k, n)
+        self._amp_rates = view(self._sl_rd).reshape(b, k, n)
+        self._offset, self._offset_rate = view(self._sl_c), view(self._sl_cd)
+        self._pattern = view(self._sl_th)
+
+    # Live read-only views of the state: they change with every step; copy to keep.
     @property
     def phase(self) -> FloatArray:
         """Network phase φ [rad], (batch, n), unwrapped up to a common multiple of 2π."""
-        return self._view(self._sl_phi)
+        return self._phase
 
     @property
     def phase_rate(self) -> FloatArray:
         """φ̇ [rad/time], (batch, n)."""
-        return self._view(self._sl_phi, rate=True)
+        return self._phase_rate
 
     @property
     def amplitude(self) -> FloatArray:
         """Amplitude r of the first channel, (batch, n)."""
-        return self._view(slice(self._sl_r.start, self._sl_r.start + self.n))
+        return self._amps[:, 0]
 
     @property
     def amplitudes(self) -> FloatArray:
         """All amplitude channels, (batch, channels, n)."""
-        return self._view(self._sl_r).reshape(self.batch, self.channels, self.n)
+        return self._amps
 
     @property
     def amplitude_rates(self) -> FloatArray:
         """ṙ of all channels, (batch, channels, n)."""
-        return self._view(self._sl_rd).reshape(self.batch, self.channels, self.n)
+        return self._amp_rates
 
     @property
     def offset(self) -> FloatArray:
         """Offset c, (batch, n)."""
-        return self._view(self._sl_c)
+        return self._offset
 
     @property
     def offset_rate(self) -> FloatArray:
         """ċ, (batch, n)."""
-        return self._view(self._sl_cd)
+        return self._offset_rate
 
     @property
     def pattern(self) -> FloatArray:
         """Filtered desired phase differences ϑ [rad], (batch, n − 1)."""
-        return self._view(self._sl_th)
+        return self._pattern
 
     @property
     def duty(self) -> float:
@@ -361,15 +392,14 @@ class GDCPG:
         return self._beta_rate
 
     def warped(self) -> tuple[FloatArray, FloatArray]:
-        """Warped phase w and ẇ of Eq. 4 (:func:`controllers.duty.warp`), (batch, n)."""
-        return duty.warp(self.phase, self.phase_rate, self._beta, self._beta_rate)
+        """Warped phase w and ẇ of Eq. 4 (:class:`controllers.duty.DutyWarp`), (batch, n)."""
+        return self._warp(self._phase, self._phase_rate, self._beta, self._beta_rate)
 
     def output(self) -> tuple[FloatArray, FloatArray]:
         """x = c + r·sin(w) and its exact time derivative, (batch, n) each (Eq. 1, 4)."""
         w, w_rate = self.warped()
         s, co = np.sin(w), np.cos(w)
-        r, r_rate = self.amplitude, self._view(slice(self._sl_rd.start,
-                                                     self._sl_rd.start + self.n))
+        r, r_rate = self._amps[:, 0], self._amp_rates[:, 0]
         x = self.offset + r * s
         x_rate = self.offset_rate + r_rate * s + r * co * w_rate
         return x, x_rate
@@ -381,9 +411,8 @@ class GDCPG:
             out.flags.writeable = False
             return out
 
-        buf = self._bufs[self._cur]
-        return CPGState(frozen(buf[:, : self.dim]), frozen(buf[:, self.dim:]),
-                        frozen(self._inputs), frozen(self._mu), frozen(self._a),
+        return CPGState(frozen(self._z), frozen(self._zrate), frozen(self._inputs),
+                        frozen(self._lags), frozen(self._mu), frozen(self._a),
                         self._pattern_rate, (self._beta, self._beta_rate, self._beta_target))
 
     def restore(self, snap: CPGState) -> None:
@@ -394,9 +423,8 @@ class GDCPG:
         if not (np.array_equal(snap.mu, self._mu) and np.array_equal(snap.a, self._a)
                 and snap.pattern_rate == self._pattern_rate):
             self._set_rates(snap.mu.copy(), snap.a.copy(), snap.pattern_rate)
-        buf = self._bufs[self._cur]
-        buf[:, : self.dim] = snap.state
-        buf[:, self.dim:] = snap.rate
-        self._inputs[:] = snap.inputs
+        self._z[...] = snap.state
+        self._zrate[...] = snap.rate
+        self._inputs[...] = snap.inputs
+        self._lags[...] = snap.lags
         self._beta, self._beta_rate, self._beta_target = snap.beta
-        self._forcing.clear()

@@ -39,37 +39,47 @@ def bi_gd_cpg(omega_p: float, omega_q: float) -> tuple[float, float]:
     return TAU / period, omega_p / (omega_p + omega_q)
 
 
-def warp(
-    phase: FloatArray, phase_rate: FloatArray, beta: float, beta_rate: float
-) -> tuple[FloatArray, FloatArray]:
-    """Warped phase w and its time derivative ẇ (module docstring).
+class DutyWarp:
+    """w(φ, β) and ẇ (module docstring) by table lookup; tables are rebuilt when β moves.
 
-    ``phase`` [rad] and ``phase_rate`` [rad per time unit] are (batch, n); ``beta`` is the
-    current duty factor in (0, 1) and ``beta_rate`` its time derivative. For β = 1/2 at
-    rest the inputs themselves are returned (w ≡ φ): callers must not write to them.
+    All three of w, dw/dφ and ∂w/∂β are piecewise linear in ψ with one break at 2πβ,
+    so each is one :func:`numpy.interp` over four points (the break doubled).
     """
-    if beta == 0.5 and beta_rate == 0.0:
-        return phase, phase_rate
-    hs = 0.5 / beta
-    hw = 0.5 / (1.0 - beta)
-    dh = hs - hw
-    psi = np.add(phase, HALF_PI)
-    np.mod(psi, TAU, out=psi)
-    past = psi - TAU * beta  # > 0 in swing
-    swing = past > 0.0
-    np.maximum(past, 0.0, out=past)
-    w = psi * hs
-    w -= past * dh
-    w -= HALF_PI
-    slope = hs - dh * swing  # dw/dφ
-    w_rate = slope * phase_rate
-    if beta_rate != 0.0:
-        # ∂w/∂β = −2ψ·hs² + 2π·[swing]·dh + 2·max(ψ − 2πβ, 0)·(hs² + hw²)
-        dw_dbeta = psi * (-2.0 * hs * hs)
-        dw_dbeta += swing * (TAU * dh)
-        dw_dbeta += past * (2.0 * (hs * hs + hw * hw))
-        w_rate += dw_dbeta * beta_rate
-    return w, w_rate
+
+    def __init__(self) -> None:
+        self._beta = math.nan
+        self._knots = self._w = self._slope = self._dbeta = np.zeros(4)
+
+    def _tables(self, beta: float) -> None:
+        edge = TAU * beta
+        self._knots = np.array([0.0, edge, edge, TAU])
+        self._w = np.array([-HALF_PI, HALF_PI, HALF_PI, 3.0 * HALF_PI])
+        hs, hw = 0.5 / beta, 0.5 / (1.0 - beta)
+        self._slope = np.array([hs, hs, hw, hw])
+        # ∂w/∂β: −ψ/(2β²) in support (−π/β at the break), (w − 3π/2)/(1 − β) in swing.
+        self._dbeta = np.array([0.0, -math.pi / beta, -math.pi / (1.0 - beta), 0.0])
+        self._beta = beta
+
+    def __call__(self, phase: FloatArray, phase_rate: FloatArray, beta: float,
+                 beta_rate: float) -> tuple[FloatArray, FloatArray]:
+        """Warped phase w [rad] and ẇ for ``phase`` [rad] and ``phase_rate`` (batch, n).
+
+        ``beta`` is the current duty factor in (0, 1), ``beta_rate`` its time derivative.
+        For β = 1/2 at rest the inputs themselves are returned (w ≡ φ): callers must not
+        write to them.
+        """
+        if beta == 0.5 and beta_rate == 0.0:
+            return phase, phase_rate
+        if beta != self._beta:
+            self._tables(beta)
+        psi = np.add(phase, HALF_PI)
+        np.mod(psi, TAU, out=psi)
+        w: FloatArray = np.interp(psi, self._knots, self._w)
+        w_rate: FloatArray = np.interp(psi, self._knots, self._slope)
+        w_rate *= phase_rate
+        if beta_rate != 0.0:
+            w_rate += np.interp(psi, self._knots, self._dbeta) * beta_rate
+        return w, w_rate
 
 
 def support(warped: FloatArray) -> npt.NDArray[np.bool_]:

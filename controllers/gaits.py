@@ -25,9 +25,10 @@ from controllers.layout import RobotLayout
 
 PI = math.pi
 
-# chosen: μ = 0.25 /step (5 /s) re-locks a six-leg chain within 2 s; the pattern filter
-# (Θ̃ and β) at 0.5 /step (10 /s) keeps every joint below its servo's speed in transitions.
-MU = 0.25
+# chosen: μ = 0.5 /step (10 /s) re-locks a six-leg chain in under 2 s; the gait-pattern
+# filter (ω, Θ̃, β) at 0.5 /step (10 /s) keeps every joint below its servo's speed while
+# gaits change.
+MU = 0.5
 PATTERN_RATE = 0.5
 STEP_LENGTH = 0.05  # s per paper control step (DESIGN §3)
 
@@ -146,7 +147,7 @@ QUADRUPED_GAITS: dict[str, GaitPreset] = {
 # fit with ω_p = π/10 (swing) and ω_q = π/20 / π/50 (support): β = 2/3 and 5/6 (§3.3).
 _TETRAPOD_OMEGA, _TETRAPOD_DUTY = bi_gd_cpg(PI / 10, PI / 20)
 _WAVE_OMEGA, _WAVE_DUTY = bi_gd_cpg(PI / 10, PI / 50)
-_KNEE_H, _ANKLE_H = 0.3, 0.15  # chosen: ≈ 17° knee lift, ankle half of it (Eq. 6)
+_KNEE_H, _ANKLE_H = 0.25, 0.125  # chosen: ≈ 14° knee lift, ankle half of it (Eq. 6)
 
 HEXAPOD_GAITS: dict[str, GaitPreset] = {
     p.name: p

@@ -142,11 +142,17 @@ class Locomotion:
         self._lower, self._upper = layout.joint_array("lower"), layout.joint_array("upper")
         self._weights = self._feedback_weights(first)
         self._feed_on = False
-        self._cos = np.ones((batch, n))
-        self._wave = np.zeros((batch, 1, n))
-        self._tmp = np.empty((batch, n))
-        self._tmp2 = np.empty((batch, 2, n))
         self._nj = nj
+        # Scratch arrays and views for the tick, made once (the tick allocates little).
+        self._sin, self._cos = np.zeros((batch, n)), np.ones((batch, n))
+        self._low, self._tmp = np.empty((batch, n)), np.empty((batch, n))
+        self._low3 = self._low[:, None]
+        self._wave3 = np.zeros((batch, 1, n))
+        self._wave = self._wave3[:, 0]
+        self._tmp3 = np.empty((batch, 2, n))
+        cpg = self._cpg
+        self._r, self._r_rate = cpg.amplitudes[:, 0], cpg.amplitude_rates[:, 0]
+        self._ka, self._ka_rate = cpg.amplitudes[:, 1:], cpg.amplitude_rates[:, 1:]
 
     # ------------------------------------------------------------------ commands
     def check_gait(self, name: str) -> None:
@@ -168,6 +174,7 @@ class Locomotion:
                               self._lags(preset), preset.duty)
 
     def _apply(self, command: Command) -> None:
+        """Make ``command`` the one in force; new targets only if it changes them."""
         self.check_gait(command.gait)
         preset = self._gaits[command.gait]
         last = self._command
@@ -186,34 +193,34 @@ class Locomotion:
         """Advance by ``dt`` [s] under ``command``; ``attitude`` None turns feedback off."""
         if not (isinstance(dt, int | float) and math.isfinite(dt) and dt >= 0.0):
             raise ValueError(f"dt must be a finite number ≥ 0 [s], got {dt!r}")
-        if command is not self._command and command != self._command:
+        last = self._command
+        if command is not last:
             if not isinstance(command, Command):
                 raise ValueError(f"command must be a Command, got {type(command).__name__}")
             self._apply(command)
         cpg = self._cpg
         cpg.step(dt)
         w, w_rate = cpg.warped()
-        sin_w, cos_w = np.sin(w), np.cos(w, out=self._cos)
-        amps, amp_rates = cpg.amplitudes, cpg.amplitude_rates
-        r, r_rate = amps[:, 0], amp_rates[:, 0]
+        sin_w, cos_w = np.sin(w, out=self._sin), np.cos(w, out=self._cos)
+        r = self._r
         # Thigh: c + r·sin w and its derivative ċ + ṙ·sin w + r·cos w·ẇ (Eq. 1, 4).
-        np.multiply(r, sin_w, out=self._x_thigh)
-        self._x_thigh += cpg.offset
+        x_thigh, x_thigh_rate = self._x_thigh, self._x_thigh_rate
+        np.multiply(r, sin_w, out=x_thigh)
+        x_thigh += cpg.offset
         tmp = np.multiply(r, cos_w, out=self._tmp)
         tmp *= w_rate
-        np.multiply(r_rate, sin_w, out=self._x_thigh_rate)
-        self._x_thigh_rate += tmp
-        self._x_thigh_rate += cpg.offset_rate
-        # Knee and ankle: A·h with h = min(cos w, 0)² (Eq. 5, 6), ḣ = −2·min(cos w, 0)·sin w·ẇ.
-        low = np.minimum(cos_w, 0.0, out=self._tmp)
-        wave = self._wave[:, 0]
-        np.multiply(low, low, out=wave)
+        np.multiply(self._r_rate, sin_w, out=x_thigh_rate)
+        x_thigh_rate += tmp
+        x_thigh_rate += cpg.offset_rate
+        # Knee, ankle: A·h, h = min(cos w, 0)² (Eq. 5, 6); ḣ = −2·min(cos w, 0)·sin w·ẇ.
+        low = np.minimum(cos_w, 0.0, out=self._low)
+        np.multiply(low, low, out=self._wave)
         low *= sin_w
         low *= w_rate
         low *= -2.0
-        np.multiply(amps[:, 1:], self._wave, out=self._x_knee_ankle)
-        np.multiply(amp_rates[:, 1:], self._wave, out=self._x_knee_ankle_rate)
-        self._x_knee_ankle_rate += np.multiply(amps[:, 1:], low[:, None], out=self._tmp2)
+        np.multiply(self._ka, self._wave3, out=self._x_knee_ankle)
+        np.multiply(self._ka_rate, self._wave3, out=self._x_knee_ankle_rate)
+        self._x_knee_ankle_rate += np.multiply(self._ka, self._low3, out=self._tmp3)
         if attitude is not None:
             heading = self._command.heading if self._command is not None else 0.0
             np.matmul(attitude_error(attitude, heading), self._weights, out=self._x_feed)
@@ -222,11 +229,10 @@ class Locomotion:
             self._x_feed[...] = 0.0
             self._feed_on = False
         out = self._x @ self._g
-        position, velocity = out[:, : self._nj], out[:, self._nj:]
-        inside = (position > self._lower) & (position < self._upper)
-        np.maximum(position, self._lower, out=position)
+        raw, velocity = out[:, : self._nj], out[:, self._nj:]
+        position = np.maximum(raw, self._lower)
         np.minimum(position, self._upper, out=position)
-        velocity *= inside
+        velocity *= position == raw  # no feed-forward into a limit
         return JointTargets(position, velocity)
 
     # ------------------------------------------------------------------ telemetry
