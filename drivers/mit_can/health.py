@@ -10,7 +10,8 @@ reply names no request, so the driver judges by arrival):
   failed to send), so its state is a tick old or older;
 - *late*: a collect found more than one reply from the motor; the extra ones answered
   older bursts that had missed their own collect;
-- *responding*: the motor has answered within the last :data:`SILENT_LIMIT` collects.
+- *responding*: the motor has replied, and not missed :data:`SILENT_LIMIT` bursts in a
+  row since (``consecutive_silent`` counts them).
 
 Bus-level faults come from error frames (classes of Linux ``can/error.h``, mit-can.md §3)
 and from failed ``send``/``recv`` calls (ENOBUFS when the transmit queue is full).
@@ -27,7 +28,7 @@ import can
 from drivers.mit_can.codec import P_BITS, T_BITS, V_BITS, error_name
 from drivers.mit_can.models import MotorJoint
 
-SILENT_LIMIT = 3  # collects without any reply before a motor counts as not responding
+SILENT_LIMIT = 3  # bursts in a row without a reply before a motor counts as not responding
 
 # Error-frame classes (arbitration_id bits) and controller states (data[1]), can/error.h.
 CAN_ERR_CRTL = 0x004
@@ -170,9 +171,9 @@ class MotorTrack:
         """Book the collect that just ended (DESIGN §2 step 1)."""
         n = self.replies_this_collect
         if n == 0:
-            self.consecutive_silent += 1
-            if self.expecting:
+            if self.expecting:  # silence after no request is no fault
                 self.missed += 1
+                self.consecutive_silent += 1
         else:
             self.consecutive_silent = 0
             self.late += n - 1

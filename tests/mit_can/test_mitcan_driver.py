@@ -205,3 +205,14 @@ def test_bad_driver_configuration_is_refused(
         pytest.raises(ValueError, match=message),
     ):
         MitCanDriver(bus, motors, name="legX", master_id=master_id)
+
+
+def test_collects_without_a_burst_are_not_silence(rig: RigFactory) -> None:
+    r = rig()
+    r.enable()
+    leg = r.legs[0]
+    for k in range(10):
+        leg.driver.collect(k * DT)
+    health = leg.driver.health
+    assert health.ok
+    assert all(m.missed == 0 and m.consecutive_silent == 0 for m in health.motors)
