@@ -190,6 +190,7 @@ class MitCanDriver:
 
     @property
     def health(self) -> DriverHealth:
+        """Per-motor and bus status now (:mod:`.health`); a fresh snapshot per call."""
         return DriverHealth(
             name=self.name,
             motors=tuple(t.snapshot() for t in self._tracks),
