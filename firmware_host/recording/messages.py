@@ -1,0 +1,83 @@
+"""MCAP JSON messages built from decoded records (DESIGN §5; schemas in ``schemas.py``).
+
+Times: ``t`` is seconds since the recording started (the loop's clock); an MCAP log time
+is the wall-clock start of the recording plus ``t``, in nanoseconds since the Unix epoch.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from firmware_host.recording.records import RecordLayout, TickSample
+
+Message = dict[str, Any]
+
+
+def log_time_ns(start_ns: int, t: float) -> int:
+    """MCAP log time [ns since the epoch] of loop time ``t`` [s]; never before the start."""
+    return start_ns + max(0, round(t * 1e9))
+
+
+def timestamp(ns: int) -> dict[str, int]:
+    """Foxglove ``time`` from nanoseconds since the epoch."""
+    sec, nsec = divmod(ns, 1_000_000_000)
+    return {"sec": sec, "nsec": nsec}
+
+
+def quaternion(roll: float, pitch: float, yaw: float) -> dict[str, float]:
+    """Unit quaternion of the intrinsic z-y'-x'' (yaw, pitch, roll) rotation [rad]."""
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return {
+        "x": sr * cp * cy - cr * sp * sy,
+        "y": cr * sp * cy + sr * cp * sy,
+        "z": cr * cp * sy - sr * sp * cy,
+        "w": cr * cp * cy + sr * sp * sy,
+    }
+
+
+def _floats(values: list[float]) -> list[float | None]:
+    return [None if math.isnan(v) else v for v in values]  # NaN: not measured
+
+
+def tick_message(sample: TickSample, layout: RecordLayout, mode: str, gait: str,
+                 command: Mapping[str, Any]) -> Message:
+    """``/tick`` (``gaitd.Tick``) for one sample and the state in force."""
+    attitude = sample.attitude
+    roll, pitch, yaw = (None, None, None) if attitude is None else attitude
+    return {
+        "tick": sample.tick,
+        "t": sample.t,
+        "dt": sample.dt,
+        "lateness_us": sample.lateness_us,
+        "mode": mode,
+        "gait": gait,
+        "joints": {"name": layout.joint_names, "target": sample.target,
+                   "measured": _floats(sample.measured)},
+        "legs": {"name": layout.leg_names, "phase": sample.phase,
+                 "amplitude": sample.amplitude, "offset": sample.offset,
+                 "feed": sample.feed, "support": sample.support},
+        "attitude": {"roll": roll, "pitch": pitch, "yaw": yaw, "stale": sample.stale},
+        "command": command,
+    }
+
+
+def frame_transform(ns: int, attitude: tuple[float, float, float]) -> Message:
+    """``/tf`` (``foxglove.FrameTransform``): ``base_link`` turned by the attitude in
+    ``world``, no translation (gaitd does not estimate the body position)."""
+    return {
+        "timestamp": timestamp(ns),
+        "parent_frame_id": "world",
+        "child_frame_id": "base_link",
+        "translation": {"x": 0.0, "y": 0.0, "z": 0.0},
+        "rotation": quaternion(*attitude),
+    }
+
+
+def log_message(ns: int, level: int, name: str, message: str) -> Message:
+    """``/log`` (``foxglove.Log``); gaitd has no source file and line to report."""
+    return {"timestamp": timestamp(ns), "level": level, "message": message, "name": name,
+            "file": "", "line": 0}
