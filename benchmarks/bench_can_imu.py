@@ -8,8 +8,8 @@ MIT CAN: the quadruped's 12 motors on 4 buses (one per leg, 3 motors each), pyth
   Timed per tick over all 4 buses, as CPU time of the control thread and as wall time;
   the simulated motors run untimed between ticks (``SimMitMotors.step``).
 - **python-can virtual bus alone** moves the same frames with no driver around them
-  (the transport's own cost: ``virtual`` deep-copies every frame); the difference to the
-  burst is the driver's own share.
+  (the transport's own cost: ``virtual`` deep-copies every frame); its CPU time subtracted
+  from the burst's is the driver's own share.
 - **lock-step** is the baseline most host libraries use: send one motor its command, wait
   for its reply, next motor. The motors are served from their threads, so the wait
   includes the hand-over to the device side, as it would include the wire on a robot.
@@ -108,29 +108,29 @@ def burst(buses: Buses, ticks: int) -> tuple[list[int], list[int]]:
 
 
 def transport_floor(buses: Buses, ticks: int) -> list[int]:
-    """Per tick: wall ns of python-can alone moving the burst's frames (12 sends, then
+    """Per tick: CPU ns of python-can alone moving the burst's frames (12 sends, then
     12 replies and one empty poll per bus received), so the driver's share can be read off.
     """
     command = can.Message(arbitration_id=1, data=bytes(8), is_extended_id=False)
     reply = can.Message(arbitration_id=0, data=bytes(8), is_extended_id=False)
-    wall = []
+    cpu = []
     for _ in range(ticks):
-        w0 = time.perf_counter_ns()
+        c0 = time.thread_time_ns()
         for host in buses.host:
             for _ in range(3):
                 host.send(command, timeout=0)
-        w1 = time.perf_counter_ns()
+        c1 = time.thread_time_ns()
         for device in buses.device:  # untimed: the motors' side
             while device.recv(timeout=0) is not None:
                 pass
             for _ in range(3):
                 device.send(reply, timeout=0)
-        w2 = time.perf_counter_ns()
+        c2 = time.thread_time_ns()
         for host in buses.host:
             while host.recv(timeout=0) is not None:
                 pass
-        wall.append(w1 - w0 + time.perf_counter_ns() - w2)
-    return wall
+        cpu.append(c1 - c0 + time.thread_time_ns() - c2)
+    return cpu
 
 
 def lock_step(buses: Buses, ticks: int) -> tuple[list[int], list[int]]:
@@ -189,12 +189,12 @@ def can_rows(quick: bool) -> list[tuple[str, float, float, str]]:
     rows = [
         ("burst, CPU (collect + send)", bc_med, bc_p99, f"{bc_med / TARGET_US:.2f}× target"),
         ("burst, wall", bw_med, bw_p99, f"{bw_med / TARGET_US:.2f}× target"),
-        ("  python-can virtual bus alone", f_med, f_p99, f"{f_med / bw_med:.0%} of burst"),
+        ("  python-can virtual bus alone, CPU", f_med, f_p99, f"{f_med / bc_med:.0%} of burst"),
         (
-            "  driver's own share (difference)",
-            bw_med - f_med,
+            "  driver's own share, CPU",
+            bc_med - f_med,
             math.nan,
-            f"{(bw_med - f_med) / TARGET_US:.2f}× target",
+            f"{(bc_med - f_med) / TARGET_US:.2f}× target",
         ),
         ("lock-step baseline, wall", lw_med, lw_p99, f"{lw_med / bw_med:.1f}× burst"),
         ("lock-step baseline, CPU", lc_med, lc_p99, f"{lc_med / bc_med:.1f}× burst"),
