@@ -196,6 +196,19 @@ class SimWorld:
                     q[j.index] = j.zero_offset + j.sign * motors.motor(j.device_id).position
         return q
 
+    def limp(self) -> list[bool]:
+        """Per joint: True if its device applies no holding torque (unloaded servo, MIT
+        motor outside motor mode or commanded with zero gains)."""
+        out = [False] * self._n
+        for bus in self.spec.buses:
+            for j in bus.joints:
+                if bus.type == "lx224":
+                    out[j.index] = not self._lx[bus.name].servo(j.device_id).loaded
+                else:
+                    m = self._mit[bus.name][1].motor(j.device_id)
+                    out[j.index] = not m.in_motor_mode or (m.command.kp == 0 and m.command.kd == 0)
+        return out
+
     @property
     def body(self) -> BodyState:
         return self._plant.state
@@ -245,6 +258,7 @@ def serve_world(spec: WorldSpec, conn: Connection) -> None:
         "endpoints": world.endpoints,
         "positions": lambda: world.joint_positions().tolist(),
         "body": lambda: world.body,
+        "limp": world.limp,
         "history": lambda: list(world.history),
         "inject": world.inject,
     }

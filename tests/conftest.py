@@ -28,6 +28,8 @@ def _tracked_fds() -> set[str]:
 
 
 def _children() -> set[int]:
+    """Child processes, less multiprocessing's own resource tracker: it starts with the
+    first spawned process and lives as long as the interpreter, by design."""
     pid = os.getpid()
     children: set[int] = set()
     for task in Path(f"/proc/{pid}/task").iterdir():
@@ -36,7 +38,15 @@ def _children() -> set[int]:
         except OSError:
             continue
         children.update(int(p) for p in text.split())
-    return children
+    return {c for c in children if not _is_resource_tracker(c)}
+
+
+def _is_resource_tracker(pid: int) -> bool:
+    try:
+        cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return False
+    return b"resource_tracker" in cmdline
 
 
 def _threads() -> set[threading.Thread]:

@@ -1,0 +1,79 @@
+"""Run the real service in-process against a simulated robot, and read back what it did."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+import time
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from firmware_host.description.load import load_description, shipped_description_path
+from firmware_host.description.model import FaultPolicy, RobotDescription
+from firmware_host.runner import run_service
+from firmware_host.service import RunSummary, Service
+from firmware_host.service_io import ServiceLinks
+from firmware_host.simulation import SimulatedRobot
+
+
+@dataclass
+class SimRun:
+    description: RobotDescription
+    summary: RunSummary
+    times: np.ndarray              # (samples,) monotonic s
+    joints: np.ndarray             # (samples, n_joints) rad, as the devices held them
+    bodies: list[Any]              # BodyState per sample
+    limp_at_end: list[bool]
+    log: list[tuple[float, str, str]]
+    modes: list[tuple[float, str]]  # (monotonic s, mode) at every tick where it changed
+    during: dict[str, Any]
+
+
+def shipped(robot: str, **changes: Any) -> RobotDescription:
+    """A shipped description; unless ``faults`` is given, one that tolerates a simulator
+    starved of CPU for up to a second (fault policies are tested on their own)."""
+    changes.setdefault("faults", FaultPolicy(silent_ticks_to_estop=1000))
+    return replace(load_description(shipped_description_path(robot)), **changes)
+
+
+def walk_when_standing(gait: str) -> Callable[[Service], None]:
+    walked = False
+
+    def script(service: Service) -> None:
+        nonlocal walked
+        if not walked and service.mode.value == "stand":
+            walked = True
+            ok, _, reply = service.command("walk", {"gait": gait})
+            assert ok, reply
+
+    return script
+
+
+def run_sim(description: RobotDescription, duration: float,
+            script: Callable[[Service], None] | None = None,
+            during: Callable[[SimulatedRobot, Service], Any] | None = None,
+            terrain: str = "flat") -> SimRun:
+    """Run ``duration`` s (then the walk-down); ``during(robot, service)`` is called every
+    tick after ``script`` and may inject faults; its last return values are kept by key."""
+    links = ServiceLinks(echo_log=False)
+    modes: list[tuple[float, str]] = []
+    kept: dict[str, Any] = {}
+    with SimulatedRobot(description, terrain=terrain) as robot:
+        def each_tick(service: Service) -> None:
+            if not modes or modes[-1][1] != service.mode.value:
+                modes.append((time.monotonic(), service.mode.value))
+            if script is not None:
+                script(service)
+            if during is not None:
+                result = during(robot, service)
+                if isinstance(result, dict):
+                    kept.update(result)
+
+        summary = run_service(robot.description, links, duration=duration, script=each_tick)
+        history = robot.request("history")
+        limp = robot.request("limp")
+    times = np.array([h[0] for h in history])
+    joints = np.array([h[1] for h in history])
+    return SimRun(description, summary, times, joints, [h[2] for h in history], limp,
+                  links.log_lines, modes, kept)
