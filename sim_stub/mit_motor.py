@@ -213,7 +213,12 @@ class SimMitMotors:
     # --- running ---------------------------------------------------------------------
 
     def step(self, now: float) -> None:
-        """Advance the dynamics to ``now`` [s], then serve the frames that have arrived."""
+        """Advance the dynamics to ``now`` [s], then serve the frames that have arrived.
+
+        Not while the serving thread runs: it owns the bus and the clock then.
+        """
+        if self._thread is not None:
+            raise RuntimeError("step() while the serving thread runs; close() it first")
         with self.lock:
             self.advance(now)
             self.serve(now)

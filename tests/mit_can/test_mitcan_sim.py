@@ -184,5 +184,7 @@ def test_serving_thread_answers_and_stops(bench: Bench) -> None:
         bench.sim.start()
         with pytest.raises(RuntimeError, match="already serving"):
             bench.sim.start()
+        with pytest.raises(RuntimeError, match="serving thread runs"):
+            bench.sim.step(1.0)
         bench.send(1, special_frame(Special.EXIT_MOTOR_MODE))
         assert bench.host.recv(timeout=2.0) is not None
