@@ -77,15 +77,18 @@ class ServoFaults:
 
 @dataclass(frozen=True)
 class _Motion:
-    """Shaft position ``p0 + velocity·(t − t0)`` until ``t_end``, then constant."""
+    """Shaft position ``p0 + velocity·(t − t0)`` until ``t_end``, then exactly ``p1``."""
 
     t0: float
     p0: float
     velocity: float = 0.0
-    t_end: float = 0.0
+    t_end: float = -math.inf
+    p1: float = math.nan
 
     def at(self, t: float) -> float:
-        return self.p0 + self.velocity * (min(t, self.t_end) - self.t0)
+        if t >= self.t_end:
+            return self.p0 if math.isnan(self.p1) else self.p1
+        return self.p0 + self.velocity * (t - self.t0)
 
 
 class SimServo:
@@ -172,7 +175,7 @@ class SimServo:
         start = self._motion.at(t)
         duration = max(time_ms / 1000.0, abs(target - start) / MAX_SPEED_UNITS_S)
         velocity = (target - start) / duration if duration > 0 else 0.0
-        self._motion = _Motion(t, start if duration > 0 else target, velocity, t + duration)
+        self._motion = _Motion(t, start, velocity, t + duration, target)
         self.last_move = (position, time_ms)
         self.loaded = True
         self.motor_mode = 0
@@ -234,7 +237,7 @@ def _offset_adjust(s: SimServo, v: tuple[int, ...], t: float) -> bool:
     if s.loaded and s.motor_mode == 0 and shift:
         # The servo holds its logical position, so the shaft moves by the change at once.
         duration = abs(shift) / MAX_SPEED_UNITS_S
-        s._motion = _Motion(t, here, shift / duration, t + duration)
+        s._motion = _Motion(t, here, shift / duration, t + duration, here + shift)
     return False
 
 

@@ -1,0 +1,475 @@
+"""The LX-224HV bus driver of the control loop: split-phase, wire-time budgeted, no threads.
+
+One :class:`LX224Bus` per serial port (DESIGN §2 step 1 and 5, reference §5):
+
+- ``write(targets, now)`` clamps and encodes every servo's MOVE_TIME_WRITE into one
+  ``write()``, followed by the first read request if its reply fits before the next tick.
+- Each further read request goes out when the previous reply has arrived (or timed out):
+  ``collect(now)`` parses what arrived and transmits the next request. Calling
+  :func:`serve_until` (or ``collect`` whenever :meth:`fileno` is readable or
+  :attr:`wake_at` has passed) until the tick deadline gives the full read rate; a service
+  that calls ``collect`` once per tick still works, with one read per tick.
+- Nothing is ever transmitted while a reply is due: a write batch or torque command that
+  arrives then waits until the reply is in or its deadline has passed. A read is only sent
+  if its reply, turnaround included, is expected before the next tick, so only a late or
+  missing reply can delay a write (by at most ``reply_timeout``; ``stats.batches_deferred``).
+- Reads go round-robin over positions; every ``telemetry_every``-th read slot goes to
+  voltage and temperature instead. A servo that misses a reply is asked again at once, so
+  one that stops answering is reported (``responding`` False) within a tick or two of its
+  turn.
+
+``now`` is the caller's CLOCK_MONOTONIC time in seconds at the moment of the call (not the
+tick start): the wire-time accounting and reply deadlines are computed from it.
+Device faults inside the tick are status values (:attr:`health`, :attr:`stats`,
+:attr:`transport_error`), never exceptions; bad arguments raise ValueError and change nothing.
+"""
+
+from __future__ import annotations
+
+import math
+import select
+import time
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from types import TracebackType
+from typing import Literal
+
+import numpy as np
+
+from drivers.errors import DeviceIOError
+from drivers.lx224.health import BusStats, HealthTracker, ServoHealth
+from drivers.lx224.joints import FloatArray, JointMap, ServoJoint
+from drivers.lx224.port import detect_echo, open_port, read_available, write_all
+from drivers.lx224.protocol import Command, decode_reply, encode_request, reply_length
+from drivers.lx224.timing import RateReport, byte_time, sustainable_rate
+from drivers.lx224.wire import parse_frames
+
+_READS = (Command.POS_READ, Command.VIN_READ, Command.TEMP_READ)
+_PLAUSIBLE_UNITS = (-250, 1250)  # POS_READ is signed and may stray outside 0..1000 (§2)
+
+
+@dataclass(frozen=True)
+class _Pending:
+    """An outstanding read: no reply to it can be complete before ``earliest`` (request
+    sent, reply bytes transmitted); it is expected by ``expected`` and missed at
+    ``deadline``. Anything matching it earlier is a late reply to an older request."""
+
+    index: int
+    command: Command
+    earliest: float
+    expected: float
+    deadline: float
+
+
+class LX224Bus:
+    """The servos of one serial port, driven split-phase from the control tick.
+
+    ``url_or_path``: device path or pyserial URL. ``servos``: the joints in the order of
+    every array this object takes or returns. ``baud`` [bit/s]. ``echo``: whether the
+    adapter hears its own bytes (True/False) or "auto" to find out at open.
+    ``tick_period`` [s]: the service's tick, the budget for reads. ``telemetry_every``:
+    one read slot in this many reads voltage or temperature (0 = never). ``move_time``
+    [s]: the MOVE_TIME_WRITE time (default one tick, so servos interpolate between
+    setpoints). ``reply_latency`` [s]: servo latency plus host turnaround assumed per read.
+    ``reply_timeout`` [s]: how long after the expected reply a read counts as missed.
+    ``miss_limit``: consecutive misses before a servo is reported not responding.
+    ``vin_range_mv``, ``max_temperature_c``: health thresholds. ``clock``: the clock
+    ``now`` is read from (CLOCK_MONOTONIC), consulted only to never date a transmission
+    or a reply earlier than it really happened.
+
+    Raises DeviceNotAvailableError when the port cannot be opened, DeviceIOError when it
+    fails during echo detection, ValueError for bad arguments.
+    """
+
+    def __init__(
+        self,
+        url_or_path: str,
+        servos: Sequence[ServoJoint],
+        *,
+        baud: int = 115200,
+        echo: bool | Literal["auto"] = "auto",
+        tick_period: float = 0.01,
+        telemetry_every: int = 10,
+        move_time: float | None = None,
+        reply_latency: float = 3e-4,
+        reply_timeout: float = 3e-3,
+        miss_limit: int = 2,
+        vin_range_mv: tuple[float, float] = (9000.0, 12600.0),
+        max_temperature_c: float = 75.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        if tick_period <= 0 or reply_latency < 0 or reply_timeout <= 0 or baud <= 0:
+            raise ValueError("tick_period, reply_timeout and baud must be > 0, latency ≥ 0")
+        if telemetry_every < 0 or miss_limit < 1:
+            raise ValueError("telemetry_every must be ≥ 0 and miss_limit ≥ 1")
+        if echo not in (True, False, "auto"):
+            raise ValueError(f"echo must be True, False or 'auto', not {echo!r}")
+        self._map = JointMap(servos, tick_period if move_time is None else move_time)
+        n = len(self._map.ids)
+        self.url = url_or_path
+        self.baud = baud
+        self.tick_period = tick_period
+        self.telemetry_every = telemetry_every
+        self.reply_latency = reply_latency
+        self.reply_timeout = reply_timeout
+        self._bt = byte_time(baud)
+        self._clock = clock
+        self._health = HealthTracker(
+            self._map.ids, self._map.names, miss_limit, vin_range_mv, max_temperature_c
+        )
+        self._stats = BusStats()
+        self._index_of = {servo_id: i for i, servo_id in enumerate(self._map.ids)}
+        self._requests = {c: [encode_request(i, c) for i in self._map.ids] for c in _READS}
+        self._reply_bytes = {c: reply_length(c) + 3 for c in _READS}
+        self._units = np.full(n, np.nan)
+        self._rx = bytearray()
+        self._tx_free_at = -math.inf
+        self._tick_end = -math.inf
+        self._batch: bytes | None = None
+        self._control = bytearray()
+        self._pending: _Pending | None = None
+        self._retry: int | None = None
+        self._sweep: deque[int] | None = None
+        self._swept: set[int] = set()
+        self._next_position = 0
+        self._next_telemetry = 0
+        self._slot = 0
+        self.transport_error: str | None = None
+        self._port = open_port(url_or_path, baud)
+        try:
+            wait = 20 * self._bt + reply_latency + max(reply_timeout, 0.02)
+            self.echo = detect_echo(self._port, self._map.ids[0], wait) if echo == "auto" else echo
+            self._port.reset_input_buffer()
+        except BaseException:
+            self._port.close()
+            raise
+
+    # -- the tick -------------------------------------------------------------------------
+
+    def collect(self, now: float) -> None:
+        """Parse everything that arrived (non-blocking) and send the next read if it is due."""
+        if self.transport_error is None:
+            self._receive(now)
+            self._pump(now)
+
+    def write(self, targets: FloatArray, now: float) -> None:
+        """Queue one tick's joint targets [rad, servo order] and transmit them when the bus
+        is free: clamp, encode all MOVE_TIME_WRITEs as one write, then schedule reads.
+
+        ValueError (nothing sent) for a wrong shape or a non-finite target."""
+        radians = np.asarray(targets, dtype=np.float64)
+        if radians.shape != self._map.lower.shape:
+            raise ValueError(f"expected {self._map.lower.shape[0]} targets, got {radians.shape}")
+        if not np.isfinite(radians).all():
+            bad = [self._map.names[i] for i in np.flatnonzero(~np.isfinite(radians))]
+            raise ValueError(f"non-finite joint targets for {bad}")
+        if self.transport_error is not None:
+            return
+        self._stats.ticks += 1
+        if self._batch is not None:
+            self._stats.batches_superseded += 1
+        self._batch = self._map.encode_moves(self._map.to_units(radians))
+        self._tick_end = now + self.tick_period
+        if self._pending is not None and now < self._pending.deadline:
+            self._stats.batches_deferred += 1
+        self._pump(now)
+
+    @property
+    def positions(self) -> FloatArray:
+        """Last measured joint angles [rad] in servo order; NaN where never read."""
+        return self._map.to_radians(self._units)
+
+    @property
+    def health(self) -> tuple[ServoHealth, ...]:
+        """Per-servo health in servo order."""
+        return self._health.snapshot()
+
+    @property
+    def stats(self) -> BusStats:
+        """A copy of the bus counters."""
+        return self._stats.copy()
+
+    @property
+    def wake_at(self) -> float:
+        """When the driver next needs ``collect`` even if nothing arrives (inf = never)."""
+        if self.transport_error is not None:
+            return math.inf
+        if self._pending is not None:
+            return self._pending.deadline
+        if self._batch is not None or self._control:
+            return self._tx_free_at
+        return math.inf
+
+    def fileno(self) -> int:
+        """The port's descriptor for select(); OSError for ports that have none."""
+        fd: int = self._port.fileno()
+        return fd
+
+    def sustainable_rate(self, n_servos: int, tick_period: float) -> RateReport:
+        """What this bus's settings sustain for ``n_servos`` at ``tick_period`` [s]."""
+        return sustainable_rate(n_servos, tick_period, self.baud, self.reply_latency)
+
+    # -- outside the tick -----------------------------------------------------------------
+
+    def load_all(self, now: float | None = None) -> None:
+        """Torque on for every servo of the bus (LOAD_OR_UNLOAD_WRITE 1), one write."""
+        self._torque(1, self._clock() if now is None else now)
+
+    def unload_all(self, now: float | None = None) -> None:
+        """Torque off for every servo of the bus (LOAD_OR_UNLOAD_WRITE 0), one write."""
+        self._torque(0, self._clock() if now is None else now)
+
+    def read_all_positions(self, timeout: float) -> FloatArray:
+        """Read every servo's position once, blocking up to ``timeout`` [s] (start-up only).
+
+        Returns joint radians in servo order, NaN for servos that did not answer.
+        DeviceIOError if the port fails."""
+        self._sweep = deque(range(len(self._map.ids)))
+        self._swept = set()
+        self._tick_end = math.inf
+        deadline = self._clock() + timeout
+        try:
+            while self._clock() < deadline:
+                self.collect(self._clock())
+                self._raise_transport_error()
+                if not (self._sweep or self._pending):
+                    break
+                wait = min(self.wake_at, deadline) - self._clock()
+                _wait_readable([self], max(0.0, wait))
+        finally:
+            self._sweep = None
+            self._tick_end = -math.inf
+        units = np.full(len(self._map.ids), np.nan)
+        for i in self._swept:
+            units[i] = self._units[i]
+        return self._map.to_radians(units)
+
+    def close(self) -> None:
+        """Send any queued torque command, then close the port; safe to call twice."""
+        if not self._port.is_open:
+            return
+        try:
+            if self._control and self.transport_error is None:
+                end = self._pending.deadline if self._pending else self._clock()
+                time.sleep(max(0.0, end - self._clock()))
+                write_all(self._port, bytes(self._control))
+                self._control.clear()
+        except DeviceIOError:
+            pass
+        finally:
+            self._port.close()
+
+    def __enter__(self) -> LX224Bus:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    # -- internals ------------------------------------------------------------------------
+
+    def _torque(self, loaded: int, now: float) -> None:
+        for servo_id in self._map.ids:
+            self._control += encode_request(servo_id, Command.LOAD_OR_UNLOAD_WRITE, loaded)
+        if self.transport_error is None:
+            self._pump(now)
+
+    def _raise_transport_error(self) -> None:
+        if self.transport_error is not None:
+            raise DeviceIOError(self.transport_error)
+
+    def _fail(self, err: DeviceIOError) -> None:
+        self.transport_error = str(err)
+        self._health.transport_failed = True
+        self._pending = None
+        self._batch = None
+
+    def _receive(self, now: float) -> None:
+        try:
+            data = read_available(self._port)
+        except DeviceIOError as err:
+            self._fail(err)
+            return
+        if data:
+            self._rx += data
+            self._parse(now)
+
+    def _parse(self, now: float) -> None:
+        result = parse_frames(self._rx)
+        del self._rx[: result.consumed]
+        self._stats.discarded_bytes += result.discarded
+        if result.checksum_errors:
+            self._stats.checksum_errors += result.checksum_errors
+            if self._pending is not None:
+                self._health.checksum_errors[self._pending.index] += result.checksum_errors
+        for frame in result.frames:
+            msg = decode_reply(frame)
+            if msg is None:
+                if frame.length == 3 or frame.command in _WRITE_COMMANDS:
+                    self._stats.echo_frames += 1
+                    self._on_echo(frame.servo_id, frame.command, now)
+                else:
+                    self._stats.foreign_frames += 1
+                continue
+            index = self._index_of.get(msg.servo_id)
+            if index is None:
+                self._stats.foreign_frames += 1
+                continue
+            p = self._pending
+            if (
+                p is not None
+                and p.index == index
+                and p.command is msg.command
+                and max(now, self._clock()) >= p.earliest
+            ):
+                self._pending = None
+            else:
+                self._stats.late_replies += 1
+            self._stats.replies += 1
+            self._store(index, msg.command, msg.values[0], now)
+
+    def _on_echo(self, servo_id: int, command: int, now: float) -> None:
+        """The echo of the awaited request proves it has left by ``now``: when that is later
+        than the driver assumed (an adapter slow to transmit), push the deadline back so the
+        reply is not declared missed, and the bus not reused, while it may still come."""
+        p = self._pending
+        if p is not None and self._map.ids[p.index] == servo_id and int(p.command) == command:
+            expected = now + self.reply_latency + self._reply_bytes[p.command] * self._bt
+            if expected > p.expected:
+                deadline = max(p.deadline, expected + self.reply_timeout)
+                self._pending = _Pending(p.index, p.command, p.earliest, p.expected, deadline)
+
+    def _store(self, index: int, command: Command, value: int, now: float) -> None:
+        if command is Command.POS_READ:
+            if not _PLAUSIBLE_UNITS[0] <= value <= _PLAUSIBLE_UNITS[1]:
+                self._stats.invalid_positions += 1
+                return
+            self._units[index] = value
+            if self._sweep is not None:
+                self._swept.add(index)
+        elif command is Command.VIN_READ:
+            self._health.vin_mv[index] = value
+        else:
+            self._health.temperature_c[index] = value
+        self._health.seen(index, now)
+
+    def _pump(self, now: float) -> None:
+        """Transmit whatever is due, never while a reply is due (the half-duplex rule)."""
+        pending = self._pending
+        if pending is not None:
+            if now < pending.deadline:
+                return
+            self._pending = None
+            self._stats.replies_missed += 1
+            if self._health.miss(pending.index) == 1 and self._sweep is None:
+                self._retry = pending.index
+            self._flush_partial(now)
+        # A caller's ``now`` can be stale by a scheduling stall; a request that left later
+        # than the driver believes would time out early and collide with its own reply.
+        start = max(now, self._tx_free_at, self._clock())
+        out = bytearray(self._control)
+        if self._batch is not None:
+            if self._tx_free_at > now:  # the last batch is still on the wire
+                return
+            out += self._batch
+            self._batch = None
+            self._stats.batches_sent += 1
+        read = self._next_read()
+        if read is not None:
+            index, command = read
+            request = self._requests[command][index]
+            earliest = start + (len(out) + len(request) + self._reply_bytes[command]) * self._bt
+            expected = earliest + self.reply_latency
+            if expected + self.reply_latency <= self._tick_end:
+                out += request
+                self._advance(index, command)
+                self._pending = _Pending(
+                    index, command, earliest, expected, expected + self.reply_timeout
+                )
+                self._stats.reads_sent += 1
+        if out:
+            self._control.clear()
+            try:
+                write_all(self._port, bytes(out))
+            except DeviceIOError as err:
+                self._fail(err)
+                return
+            self._stats.bytes_sent += len(out)
+            self._tx_free_at = start + len(out) * self._bt
+
+    def _flush_partial(self, now: float) -> None:
+        """After a timeout nothing more belongs to a half-received candidate frame: drop
+        it byte by byte so a frame hidden behind a stray 0x55 is still found."""
+        while self._rx:
+            del self._rx[0]
+            self._stats.discarded_bytes += 1
+            self._parse(now)
+
+    def _next_read(self) -> tuple[int, Command] | None:
+        if self._sweep is not None:
+            return (self._sweep[0], Command.POS_READ) if self._sweep else None
+        if self._retry is not None:
+            return self._retry, Command.POS_READ
+        every = self.telemetry_every
+        if every and self._slot % every == every - 1:
+            k = self._next_telemetry
+            return k // 2, Command.VIN_READ if k % 2 == 0 else Command.TEMP_READ
+        return self._next_position, Command.POS_READ
+
+    def _advance(self, index: int, command: Command) -> None:
+        n = len(self._map.ids)
+        if self._sweep is not None:
+            self._sweep.popleft()
+        elif self._retry is not None:
+            self._retry = None
+        elif command is Command.POS_READ:
+            self._next_position = (index + 1) % n
+            self._slot += 1
+        else:
+            self._next_telemetry = (self._next_telemetry + 1) % (2 * n)
+            self._slot += 1
+
+
+_WRITE_COMMANDS = frozenset(
+    int(c) for c in Command if c.name.endswith(("WRITE", "ADJUST", "START", "STOP"))
+)
+
+
+def _wait_readable(buses: Sequence[LX224Bus], timeout: float) -> list[LX224Bus]:
+    """Block up to ``timeout`` [s] until one of ``buses`` has bytes; the ready ones."""
+    fds: dict[int, LX224Bus] = {}
+    for bus in buses:
+        try:
+            fds[bus.fileno()] = bus
+        except (OSError, AttributeError):  # a URL transport without a descriptor: poll
+            timeout = min(timeout, 0.0005)
+    if not fds:
+        time.sleep(timeout)
+        return list(buses)
+    ready, _, _ = select.select(list(fds), [], [], timeout)
+    return [fds[fd] for fd in ready]
+
+
+def serve_until(
+    buses: Sequence[LX224Bus], deadline: float, clock: Callable[[], float] = time.monotonic
+) -> None:
+    """Serve ``buses`` until ``clock()`` reaches ``deadline`` [s]: the tick's wait.
+
+    Blocks only in select(); calls each bus's ``collect`` when its port is readable or its
+    :attr:`LX224Bus.wake_at` has passed, so every bus gets its full read rate from one
+    thread."""
+    while True:
+        now = clock()
+        if now >= deadline:
+            return
+        wake = min([deadline, *(b.wake_at for b in buses)])
+        ready = _wait_readable(buses, max(0.0, wake - now))
+        now = clock()
+        for bus in buses:
+            if bus in ready or bus.wake_at <= now:
+                bus.collect(now)

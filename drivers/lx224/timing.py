@@ -1,0 +1,82 @@
+"""Wire-time arithmetic of a half-duplex LX bus (reference §5).
+
+8N1 framing puts 10 bits on the wire per byte, so one byte lasts ``10 / baud`` seconds
+(86.8 µs at 115200). A MOVE_TIME_WRITE is 10 bytes; a POS_READ request 6 bytes and its
+reply 8. Reads are strictly one round trip at a time, so each costs its bytes plus the
+servo's reply latency and the host's turnaround (``reply_latency``); a read is scheduled
+only when its reply is expected to be in, turnaround included, before the next tick.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+BITS_PER_BYTE = 10
+MOVE_BYTES = 10
+READ_REQUEST_BYTES = 6
+READ_REPLY_BYTES = 8  # POS_READ and VIN_READ; TEMP_READ is 7
+
+
+def byte_time(baud: int) -> float:
+    """Seconds one byte occupies the wire at ``baud`` (8N1)."""
+    return BITS_PER_BYTE / baud
+
+
+@dataclass(frozen=True)
+class RateReport:
+    """What one bus sustains for ``n_servos`` at ``tick_period`` [s].
+
+    - ``write_s``: wire time of all position writes of one tick.
+    - ``read_s``: one read transaction including ``reply_latency``.
+    - ``reads_per_tick``: reads that fit after the writes (0 when the writes do not fit).
+    - ``position_rate_hz``: how often each servo's position is read (round-robin),
+      ignoring the slots given to voltage/temperature.
+    - ``max_tick_rate_hz``: the fastest tick that carries the writes alone.
+    - ``full_cycle_rate_hz``: the fastest tick that carries the writes and a read of
+      every servo, with this driver's latency allowance.
+    - ``wire_limit_full_cycle_hz``: the same from byte counts alone (zero latency).
+    """
+
+    n_servos: int
+    tick_period: float
+    baud: int
+    write_s: float
+    read_s: float
+    reads_per_tick: int
+    position_rate_hz: float
+    max_tick_rate_hz: float
+    full_cycle_rate_hz: float
+    wire_limit_full_cycle_hz: float
+
+    @property
+    def writes_fit(self) -> bool:
+        """Whether all position writes fit in one tick."""
+        return self.write_s <= self.tick_period
+
+
+def sustainable_rate(
+    n_servos: int, tick_period: float, baud: int, reply_latency: float
+) -> RateReport:
+    """The :class:`RateReport` for one bus; times in seconds, ``baud`` in bit/s."""
+    if n_servos < 1 or tick_period <= 0 or baud <= 0:
+        raise ValueError("need n_servos ≥ 1, tick_period > 0 and baud > 0")
+    bt = byte_time(baud)
+    write_s = n_servos * MOVE_BYTES * bt
+    read_wire = (READ_REQUEST_BYTES + READ_REPLY_BYTES) * bt
+    read_s = read_wire + reply_latency
+    spare = tick_period - write_s
+    reads = max(0, math.floor(spare / read_s + 1e-9))
+    full = write_s + n_servos * read_s
+    return RateReport(
+        n_servos=n_servos,
+        tick_period=tick_period,
+        baud=baud,
+        write_s=write_s,
+        read_s=read_s,
+        reads_per_tick=reads,
+        position_rate_hz=reads / n_servos / tick_period,
+        max_tick_rate_hz=1.0 / write_s,
+        full_cycle_rate_hz=1.0 / full,
+        wire_limit_full_cycle_hz=1.0 / (write_s + n_servos * read_wire),
+    )

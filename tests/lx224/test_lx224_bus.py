@@ -1,0 +1,266 @@
+"""The real driver against the simulated bus over real ptys: 18 servos on 1, 2 and 3 buses.
+
+Timing margins are generous (``reply_timeout`` 50 ms) because the machine is shared: a
+simulator thread that wakes late would otherwise look like a late servo.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterator, Sequence
+
+import numpy as np
+import pytest
+
+from drivers.errors import DeviceIOError, DeviceNotAvailableError
+from drivers.lx224.bus import LX224Bus, serve_until
+from drivers.lx224.joints import ServoJoint
+from drivers.lx224.protocol import UNIT_RAD
+from sim_stub.lx224_bus import SimServoBus
+from sim_stub.lx224_faults import Echo, StrayBytes
+
+MakeSim = Callable[..., SimServoBus]
+TIMEOUT = 0.05
+
+
+def joints_for(ids: Sequence[int], **overrides: float) -> list[ServoJoint]:
+    return [
+        ServoJoint(servo_id=i, name=f"joint{i}", lower=-1.0, upper=1.0, **overrides)  # type: ignore[arg-type]
+        for i in ids
+    ]
+
+
+@pytest.fixture
+def make_bus() -> Iterator[Callable[..., LX224Bus]]:
+    buses: list[LX224Bus] = []
+
+    def make(port: str, servos: Sequence[ServoJoint], **kwargs: object) -> LX224Bus:
+        kwargs.setdefault("reply_timeout", TIMEOUT)
+        bus = LX224Bus(port, servos, **kwargs)  # type: ignore[arg-type]
+        buses.append(bus)
+        return bus
+
+    yield make
+    for bus in buses:
+        bus.close()
+
+
+def targets_at(k: int, n: int) -> np.ndarray:
+    return 0.4 * np.sin(0.15 * k + np.arange(n))
+
+
+def run_ticks(
+    buses: Sequence[LX224Bus], ticks: int, period: float, first: int = 0
+) -> tuple[np.ndarray, ...]:
+    """The service's tick, reduced to the bus calls; returns each bus's last targets."""
+    deadline = time.monotonic()
+    last: list[np.ndarray] = []
+    for k in range(first, first + ticks):
+        last = []
+        for bus in buses:
+            bus.collect(time.monotonic())
+            target = targets_at(k, len(bus.positions))
+            bus.write(target, time.monotonic())
+            last.append(target)
+        deadline += period
+        serve_until(buses, deadline)
+    return tuple(last)
+
+
+def split(n: int, buses: int) -> list[list[int]]:
+    per = n // buses
+    return [list(range(1 + b * per, 1 + (b + 1) * per)) for b in range(buses)]
+
+
+@pytest.mark.parametrize("n_buses", [1, 2, 3])
+def test_eighteen_servos_follow_targets_on_one_two_three_buses(
+    make_sim: MakeSim, make_bus: Callable[..., LX224Bus], n_buses: int
+) -> None:
+    groups = split(18, n_buses)
+    sims = [make_sim(ids) for ids in groups]
+    period = 0.03
+    buses = [
+        make_bus(s.port, joints_for(ids), tick_period=period)
+        for s, ids in zip(sims, groups, strict=True)
+    ]
+    assert not any(b.echo for b in buses)
+    last = run_ticks(buses, 30, period)
+    # Let a deferred last batch go out, and the servos finish it (move time = one tick).
+    serve_until(buses, time.monotonic() + TIMEOUT + 2 * period)
+    for sim, bus, target in zip(sims, buses, last, strict=True):
+        reached = np.array([s.position_units for s in sim.servos])
+        expected = bus._map.to_units(target)
+        assert np.abs(reached - expected).max() <= 1.0
+        assert all(h.responding for h in bus.health), bus.health
+        assert not np.isnan(bus.positions).any()
+        # Measured positions lag the targets by at most a sweep; they must be in range.
+        assert np.abs(bus.positions).max() <= 0.45
+        assert bus.stats.replies >= 18 // n_buses
+        assert sim.collisions == 0
+        assert bus.stats.batches_sent >= 29
+
+
+@pytest.mark.parametrize("n_buses", [1, 3])
+def test_no_collisions_at_the_highest_rate_the_driver_claims(
+    make_sim: MakeSim, make_bus: Callable[..., LX224Bus], n_buses: int
+) -> None:
+    groups = split(18, n_buses)
+    sims = [make_sim(ids) for ids in groups]
+    probe = make_bus(sims[0].port, joints_for(groups[0]), echo=False)
+    claim = probe.sustainable_rate(len(groups[0]), 1.0)
+    probe.close()
+    period = 1.0 / claim.full_cycle_rate_hz  # writes and a read of every servo, every tick
+    assert probe.sustainable_rate(len(groups[0]), period).reads_per_tick == len(groups[0])
+    buses = [
+        make_bus(s.port, joints_for(ids), tick_period=period, echo=False)
+        for s, ids in zip(sims, groups, strict=True)
+    ]
+    run_ticks(buses, 20, period)
+    for sim, bus in zip(sims, buses, strict=True):
+        assert sim.collisions == 0
+        # How many reads fit depends on this machine's load (the benchmark measures it);
+        # every servo must have been read, and nothing sent may have gone unanswered.
+        assert all(h.responding for h in bus.health), bus.health
+        assert bus.stats.replies >= bus.stats.reads_sent - 2
+
+
+def test_sustainable_rate_is_computed_from_byte_counts(
+    make_sim: MakeSim, make_bus: Callable[..., LX224Bus]
+) -> None:
+    sim = make_sim([1])
+    bus = make_bus(sim.port, joints_for([1]), reply_latency=0.0)
+    report = bus.sustainable_rate(18, 0.02)
+    assert report.write_s == pytest.approx(180 * 10 / 115200)  # 15.6 ms
+    assert report.max_tick_rate_hz == pytest.approx(64.0)
+    assert report.wire_limit_full_cycle_hz == pytest.approx(115200 / 4320)  # 432 bytes, 26.7 Hz
+    assert report.reads_per_tick == 3  # (20 − 15.625) ms / 1.215 ms
+    assert bus.sustainable_rate(18, 0.01).reads_per_tick == 0
+    assert not bus.sustainable_rate(18, 0.01).writes_fit
+
+
+def test_units_direction_center_and_limits(
+    make_sim: MakeSim, make_bus: Callable[..., LX224Bus]
+) -> None:
+    sim = make_sim([1, 2])
+    servos = [
+        ServoJoint(servo_id=1, name="a", center_units=600, direction=-1, lower=-0.5, upper=0.5),
+        ServoJoint(servo_id=2, name="b", lower=-0.2, upper=0.3),
+    ]
+    bus = make_bus(sim.port, servos, tick_period=0.02, echo=False)
+    bus.write(np.array([0.25, 2.0]), time.monotonic())
+    time.sleep(0.25)
+    assert sim.servo(1).position_units == round(600 - 0.25 / UNIT_RAD)
+    assert sim.servo(2).position_units == round(500 + 0.3 / UNIT_RAD), "clamped to upper"
+    measured = bus.read_all_positions(0.5)
+    assert measured == pytest.approx([0.25, 0.3], abs=UNIT_RAD)
+
+
+def test_bad_targets_are_refused_and_nothing_is_sent(
+    make_sim: MakeSim, make_bus: Callable[..., LX224Bus]
+) -> None:
+    sim = make_sim([1, 2])
+    bus = make_bus(sim.port, joints_for([1, 2]), echo=False)
+    time.sleep(0.02)
+    heard = sim.frames_heard
+    with pytest.raises(ValueError, match="expected 2 targets"):
+        bus.write(np.zeros(3), time.monotonic())
+    with pytest.raises(ValueError, match="joint2"):
+        bus.write(np.array([0.0, np.nan]), time.monotonic())
+    time.sleep(0.02)
+    assert sim.frames_heard == heard and bus.stats.bytes_sent == 0
+
+
+def test_bad_configuration_is_refused_before_opening(tmp_path: object) -> None:
+    with pytest.raises(ValueError, match="used twice"):
+        LX224Bus("/nonexistent", joints_for([1, 1]))
+    with pytest.raises(ValueError, match="direction"):
+        ServoJoint(servo_id=1, name="x", direction=2, lower=-1, upper=1)
+    with pytest.raises(ValueError, match="lower < upper"):
+        ServoJoint(servo_id=1, name="x", lower=1, upper=-1)
+    with pytest.raises(ValueError, match="servo_id"):
+        ServoJoint(servo_id=254, name="x", lower=-1, upper=1)
+    with pytest.raises(ValueError, match="echo"):
+        LX224Bus("/nonexistent", joints_for([1]), echo="yes")  # type: ignore[arg-type]
+
+
+def test_missing_or_busy_port_is_a_clear_error(
+    make_sim: MakeSim, make_bus: Callable[..., LX224Bus]
+) -> None:
+    with pytest.raises(DeviceNotAvailableError, match="/dev/ttyNOPE"):
+        LX224Bus("/dev/ttyNOPE", joints_for([1]))
+    sim = make_sim([1])
+    make_bus(sim.port, joints_for([1]), echo=False)
+    with pytest.raises(DeviceNotAvailableError, match="cannot open"):
+        LX224Bus(sim.port, joints_for([1]), echo=False)
+
+
+def test_echoing_adapter_is_detected_and_its_echo_never_taken_for_a_reply(
+    make_sim: MakeSim, make_bus: Callable[..., LX224Bus]
+) -> None:
+    sim = make_sim(range(1, 7), echo=True)
+    bus = make_bus(sim.port, joints_for(range(1, 7)), tick_period=0.02)
+    assert bus.echo is True
+    run_ticks([bus], 10, 0.02)
+    assert bus.stats.echo_frames >= 10 * 6
+    assert all(h.responding for h in bus.health)
+    assert bus.stats.invalid_positions == 0 and sim.collisions == 0
+    plain = make_sim([1])
+    assert make_bus(plain.port, joints_for([1])).echo is False
+
+
+def test_echo_appearing_and_stray_bytes_mid_run_are_survived(
+    make_sim: MakeSim, make_bus: Callable[..., LX224Bus]
+) -> None:
+    sim = make_sim(range(1, 7))
+    bus = make_bus(sim.port, joints_for(range(1, 7)), tick_period=0.02, echo=False)
+    run_ticks([bus], 5, 0.02)
+    sim.inject(Echo(True))
+    sim.inject(StrayBytes(b"\x55\x55\x01\x05\x1c\x00\x55\x00\x55\x55\xfe"))
+    replies = bus.stats.replies
+    run_ticks([bus], 10, 0.02, first=5)
+    assert bus.stats.replies >= replies + 10
+    assert bus.stats.discarded_bytes > 0 and bus.stats.echo_frames > 0
+    assert all(h.responding for h in bus.health)
+
+
+def test_load_and_unload_all_in_one_write(
+    make_sim: MakeSim, make_bus: Callable[..., LX224Bus]
+) -> None:
+    sim = make_sim(range(1, 5))
+    bus = make_bus(sim.port, joints_for(range(1, 5)), echo=False)
+    bus.load_all()
+    time.sleep(0.02)
+    assert all(s.loaded for s in sim.servos)
+    assert bus.stats.bytes_sent == 4 * 7
+    bus.unload_all()
+    bus.close()  # a queued torque command still goes out before the port closes
+    time.sleep(0.02)
+    assert not any(s.loaded for s in sim.servos)
+
+
+def test_read_all_positions_reports_silence_as_nan(
+    make_sim: MakeSim, make_bus: Callable[..., LX224Bus]
+) -> None:
+    sim = make_sim([1, 3], positions=[400, 700])
+    bus = make_bus(sim.port, joints_for([1, 2, 3]), echo=False)
+    got = bus.read_all_positions(0.5)
+    assert got[0] == pytest.approx(-100 * UNIT_RAD)
+    assert np.isnan(got[1])
+    assert got[2] == pytest.approx(200 * UNIT_RAD)
+    health = bus.health
+    assert health[1].replies_missed == 1 and not health[1].responding
+    assert np.isnan(health[1].last_seen) and not np.isnan(health[0].last_seen)
+
+
+def test_port_failure_mid_run_becomes_status_not_an_exception(
+    make_sim: MakeSim, make_bus: Callable[..., LX224Bus]
+) -> None:
+    sim = make_sim(range(1, 4))
+    bus = make_bus(sim.port, joints_for(range(1, 4)), tick_period=0.02, echo=False)
+    run_ticks([bus], 3, 0.02)
+    sim.close()
+    run_ticks([bus], 3, 0.02)
+    assert bus.transport_error is not None
+    assert not any(h.responding for h in bus.health)
+    with pytest.raises(DeviceIOError):
+        bus.read_all_positions(0.1)
