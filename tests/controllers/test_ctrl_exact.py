@@ -1,0 +1,48 @@
+"""Exact discretisation: the numpy matrix exponential and the critically damped closed form."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg
+from scipy.integrate import solve_ivp
+
+from controllers.exact import critically_damped, discretize, expm
+
+
+@pytest.mark.parametrize("scale", [1e-3, 0.1, 1.0, 10.0, 60.0])
+def test_expm_matches_scipy(scale: float) -> None:
+    rng = np.random.default_rng(int(scale * 1000))
+    a = rng.normal(size=(12, 12)) * scale / 4
+    want = scipy.linalg.expm(a)
+    assert np.abs(expm(a) - want).max() <= 1e-13 * max(1.0, np.abs(want).max())
+
+
+def test_expm_of_a_jordan_block_is_closed_form() -> None:
+    lam, t = -3.0, 0.7
+    got = expm(np.array([[lam, 1.0], [0.0, lam]]) * t)
+    want = np.exp(lam * t) * np.array([[1.0, t], [0.0, 1.0]])
+    assert np.abs(got - want).max() < 1e-15
+
+
+@pytest.mark.parametrize("bad", [np.zeros((2, 3)), np.array([[np.nan]]), np.zeros(3)])
+def test_expm_rejects_bad_matrices(bad: np.ndarray) -> None:
+    with pytest.raises(ValueError, match="expm needs"):
+        expm(bad)
+
+
+@pytest.mark.parametrize("rate, dt", [(2.0, 0.05), (40.0, 0.01), (40.0, 0.2), (0.5, 3.0)])
+def test_critically_damped_equals_the_matrix_exponential(rate: float, dt: float) -> None:
+    m = expm(np.array([[0.0, 1.0], [-rate * rate / 4, -rate]]) * dt)
+    assert np.abs(np.array(critically_damped(rate, dt)).reshape(2, 2) - m).max() < 1e-14
+
+
+def test_discretize_with_input_matches_an_ode_solver() -> None:
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(5, 5)) - 2.0 * np.eye(5)
+    b = rng.normal(size=(5, 2))
+    z0, u, dt = rng.normal(size=5), rng.normal(size=2), 0.3
+    e, f = discretize(a, b, dt)
+    sol = solve_ivp(lambda _t, z: a @ z + b @ u, (0.0, dt), z0, method="DOP853",
+                    rtol=1e-12, atol=1e-13)
+    assert np.abs(e @ z0 + f @ u - sol.y[:, -1]).max() < 1e-10
