@@ -21,6 +21,8 @@ VERB_MODULES: tuple[str, ...] = (
     "firmware_host.verbs.cmd",
     "firmware_host.verbs.watch",
     "firmware_host.verbs.list",
+    "firmware_host.verbs.log",
+    "firmware_host.verbs.plot",
 )
 
 
