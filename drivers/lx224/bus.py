@@ -175,6 +175,15 @@ class LX224Bus:
             self._stats.batches_deferred += 1
         self._pump(now)
 
+    def read_only(self, now: float) -> None:
+        """A tick without motion (``init``, ``unloaded``): no moves, but this tick's read
+        requests are scheduled as :meth:`write` would (a move would load the servos)."""
+        if self.transport_error is not None:
+            return
+        self._stats.ticks += 1
+        self._tick_end = now + self.tick_period
+        self._pump(now)
+
     @property
     def positions(self) -> FloatArray:
         """Last measured joint angles [rad] in servo order; NaN where never read."""
