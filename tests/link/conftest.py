@@ -53,11 +53,24 @@ def operator(robot: TestRobot, operators: Callable[..., OperatorLink]) -> Operat
 
 
 @pytest.fixture
-def raw_session(robot: TestRobot) -> Iterator[zenoh.Session]:
-    """A bare Zenoh session dialling ``robot``, for payloads no well-behaved client sends."""
-    session = zenoh.open(OperatorConfig.from_cli([robot.endpoint], None).zenoh_config())
-    yield session
-    session.close()
+def raw_session_factory() -> Iterator[Callable[[str], zenoh.Session]]:
+    """Bare Zenoh sessions dialling an endpoint, for traffic no well-behaved client sends."""
+    opened: list[zenoh.Session] = []
+
+    def open_(endpoint: str) -> zenoh.Session:
+        opened.append(zenoh.open(OperatorConfig.from_cli([endpoint], None).zenoh_config()))
+        return opened[-1]
+
+    yield open_
+    for session in opened:
+        session.close()
+
+
+@pytest.fixture
+def raw_session(
+    robot: TestRobot, raw_session_factory: Callable[[str], zenoh.Session]
+) -> zenoh.Session:
+    return raw_session_factory(robot.endpoint)
 
 
 @pytest.fixture
