@@ -144,7 +144,10 @@ def open_hardware(description: RobotDescription) -> Hardware:
                     can_bus.shutdown()
                     raise
             else:
-                opened.append(_open_lx224(bus, joints, description.rate_hz))
+                opened.append(
+                    _open_lx224(bus, joints, description.rate_hz,
+                                description.faults.silent_ticks_to_estop)
+                )
         if description.imu is not None:
             d = description.imu
             imu = ImuReader(
@@ -166,9 +169,12 @@ def open_hardware(description: RobotDescription) -> Hardware:
 
 
 def _open_lx224(
-    bus: BusDescription, joints: Sequence[tuple[int, JointDescription]], rate_hz: float
+    bus: BusDescription,
+    joints: Sequence[tuple[int, JointDescription]],
+    rate_hz: float,
+    silent_ticks: int,
 ) -> LxJointBus:
-    return LxJointBus(bus, joints, tick_period=1.0 / rate_hz)
+    return LxJointBus(bus, joints, tick_period=1.0 / rate_hz, silent_ticks=silent_ticks)
 
 
 class LxJointBus:
@@ -179,8 +185,11 @@ class LxJointBus:
         bus: BusDescription,
         joints: Sequence[tuple[int, JointDescription]],
         tick_period: float,
+        silent_ticks: int,
     ) -> None:
         self.name = bus.name
+        self._now = 0.0
+        self._silent_s = silent_ticks * tick_period
         self.indices = np.array([i for i, _ in joints], dtype=np.intp)
         self.joint_names = tuple(j.name for _, j in joints)
         servos = [
@@ -204,6 +213,7 @@ class LxJointBus:
         )
 
     def collect(self, now: float) -> None:
+        self._now = now
         self.driver.collect(now)
 
     def write(self, position: FloatArray, velocity: FloatArray, now: float) -> None:
@@ -231,7 +241,12 @@ class LxJointBus:
                 f"{n} (port {self.driver.url}: {self.driver.transport_error})"
                 for n in self.joint_names
             ]
-        return [h.name for h in self.driver.health if not h.responding and h.replies > 0]
+        # Round-robin reads visit each servo only every few ticks at high rates, so a servo
+        # counts as lost by time: silent for ``silent_ticks`` ticks after having answered.
+        return [
+            h.name for h in self.driver.health
+            if h.replies > 0 and not h.responding and self._now - h.last_seen > self._silent_s
+        ]
 
     def close(self) -> None:
         self.driver.close()

@@ -1,0 +1,67 @@
+"""Fault policy by injection: a silent motor stops the robot, a quiet IMU only the feedback."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from simrun import run_sim, shipped, walk_when_standing
+
+from firmware_host.description.model import FaultPolicy
+from firmware_host.service import Service
+from firmware_host.simulation import SimulatedRobot
+
+
+def test_silent_motor_mid_walk_estops_within_the_bound_and_the_loop_runs_on() -> None:
+    bound = 40
+    description = shipped("quadruped", faults=FaultPolicy(silent_ticks_to_estop=bound))
+    marks: dict[str, Any] = {}
+
+    def during(robot: SimulatedRobot, service: Service) -> None:
+        if service.mode.value == "walk" and "injected" not in marks and service.t > 3.0:
+            robot.request("inject", bus="leg2", fault="silent", can_id=3, silent=True)
+            marks["injected"] = service.tick
+        if service.mode.value == "estop" and "estop" not in marks:
+            marks["estop"] = service.tick
+
+    run = run_sim(description, duration=5.0, script=walk_when_standing("walk"), during=during)
+    assert "injected" in marks and "estop" in marks
+    assert marks["estop"] - marks["injected"] <= bound + 3
+    assert run.summary.faults == ["no reply from RL_knee"]
+    # estop holds: the loop went on ticking to the end of the run, then walked down
+    assert run.summary.ticks > marks["estop"] + 100
+    assert any("estop: no reply from RL_knee" in line for _, _, line in run.log)
+
+
+def test_quiet_imu_turns_feedback_off_and_walking_continues() -> None:
+    description = shipped("hexapod")
+    marks: dict[str, Any] = {}
+
+    def during(robot: SimulatedRobot, service: Service) -> None:
+        if service.mode.value == "walk" and "quiet" not in marks and service.t > 3.0:
+            robot.request("inject", bus="imu", fault="quiet")
+            marks["quiet"] = service.t
+        if "quiet" in marks and "resumed" not in marks and service.t > marks["quiet"] + 1.0:
+            marks["mode_while_quiet"] = service.mode.value
+            robot.request("inject", bus="imu", fault="resume")
+            marks["resumed"] = service.t
+
+    run = run_sim(description, duration=6.0, script=walk_when_standing("tripod"), during=during)
+    assert marks["mode_while_quiet"] == "walk"
+    messages = [m for _, _, m in run.log]
+    assert "IMU stale: feedback off, walking on" in messages
+    assert "IMU back: feedback on" in messages
+    assert run.summary.faults == []
+
+
+def test_overrun_burst_raises_a_warning() -> None:
+    description = shipped("quadruped")
+
+    def during(robot: SimulatedRobot, service: Service) -> None:
+        if 3.0 < service.t < 3.3:
+            time.sleep(2.5 * service.period)     # a tick that overruns its deadline
+
+    run = run_sim(description, duration=5.0, script=walk_when_standing("walk"), during=during)
+    assert run.summary.overruns >= description.faults.overrun_burst
+    assert any(level == "warning" and "overruns in the last second" in m
+               for _, level, m in run.log)
