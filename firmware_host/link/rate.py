@@ -42,7 +42,9 @@ class PeriodGate:
     """Lets an event through at most ``rate`` times per second; ``rate`` 0 means never.
 
     Deadlines advance by whole periods from the first event so a stream published from a
-    250 Hz loop at 50 Hz really runs at 50 Hz (every 5th tick), not at "period + jitter".
+    250 Hz loop at 50 Hz really runs at 50 Hz (every 5th tick), not at "period + jitter";
+    an event up to a tenth of a period early counts as on time, so tick jitter does not
+    push it to the next tick.
     """
 
     def __init__(self, rate: float) -> None:
@@ -50,11 +52,12 @@ class PeriodGate:
             raise ValueError(f"rate must be a finite number of Hz ≥ 0, got {rate}")
         self.rate = rate
         self._period = 1.0 / rate if rate > 0 else math.inf
+        self._early = 0.1 * self._period
         self._next: float | None = None
 
     def due(self, now: float) -> bool:
         """Whether an event at ``now`` (s) would pass; does not consume it."""
-        return self.rate > 0 and (self._next is None or now >= self._next)
+        return self.rate > 0 and (self._next is None or now >= self._next - self._early)
 
     def take(self, now: float) -> bool:
         """Let the event at ``now`` (s) pass if due, and schedule the next one."""
