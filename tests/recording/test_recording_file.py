@@ -1,0 +1,108 @@
+"""A real recording of each robot, read back with the ``mcap`` reader (issue 7 "Tests")."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import jsonschema
+import numpy as np
+import pytest
+from conftest import TICKS, Recorded
+from mcap.reader import make_reader
+from recording_driver import ROBOTS, SOFTWARE
+
+from firmware_host.recording.reader import read_recording
+from firmware_host.recording.schemas import CHANNELS
+
+FOXGLOVE_NAMES = {"/log": "foxglove.Log", "/tf": "foxglove.FrameTransform",
+                  "/tick": "gaitd.Tick", "/command": "gaitd.Command", "/status": "gaitd.Status"}
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_every_message_is_valid_against_its_schema(recorded: dict[str, Recorded],
+                                                   robot: str) -> None:
+    with recorded[robot].path.open("rb") as stream:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+        assert summary is not None
+        names = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
+        assert names == FOXGLOVE_NAMES  # exact: Foxglove matches on the name
+        validators = {}
+        for channel in summary.channels.values():
+            schema = summary.schemas[channel.schema_id]
+            assert (schema.encoding, channel.message_encoding) == ("jsonschema", "json")
+            document = json.loads(schema.data)
+            jsonschema.Draft202012Validator.check_schema(document)
+            validators[channel.topic] = jsonschema.Draft202012Validator(document)
+        seen: dict[str, int] = {}
+        for _schema, channel, message in reader.iter_messages():
+            validators[channel.topic].validate(json.loads(message.data))
+            seen[channel.topic] = seen.get(channel.topic, 0) + 1
+    assert set(seen) == set(CHANNELS)
+    assert seen["/tick"] == TICKS
+    assert seen["/tf"] == TICKS - len(range(0, TICKS, 50))  # no attitude every 50 ticks
+    assert seen["/command"] == 2 and seen["/status"] == len(range(0, TICKS, 50))
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_the_file_holds_exactly_what_the_loop_fed(recorded: dict[str, Recorded],
+                                                  robot: str) -> None:
+    rec = recorded[robot]
+    assert rec.summary.error is None and rec.summary.dropped == 0 and rec.summary.lost == 0
+    assert rec.summary.ticks_recorded == rec.summary.ticks_sent == TICKS
+    assert rec.summary.files == (str(rec.path),)
+    got = read_recording(rec.path)
+    assert (got.robot_id, got.software_version, got.layout) == (
+        rec.layout.robot_id, SOFTWARE, rec.layout)
+    assert got.description_toml == rec.toml  # replay rebuilds the controller from this
+    assert got.start_time.endswith("Z") and got.start_time_ns > 1.6e18
+    ticks = got.ticks
+    assert ticks.tick.tolist() == list(range(TICKS))
+    for k in (0, 1, 20, 50, 96, 150, 200, TICKS - 1):
+        fed = rec.loop.tick_values(k)
+        assert ticks.t[k] == fed["t"] and ticks.dt[k] == fed["dt"]
+        assert ticks.lateness_us[k] == fed["lateness_us"]
+        assert (ticks.mode[k], ticks.gait[k]) == (fed["mode"], fed["gait"])
+        assert ticks.command[k] == fed["command"]
+        np.testing.assert_array_equal(ticks.target[k], fed["target"])  # bit exact
+        np.testing.assert_array_equal(ticks.measured[k], fed["measured"])  # NaN where NaN
+        for name in ("phase", "amplitude", "offset", "feed", "support"):
+            np.testing.assert_array_equal(getattr(ticks, name)[k], fed[name], err_msg=name)
+        if fed["attitude"] is None:
+            assert not ticks.has_attitude[k] and np.isnan(ticks.attitude[k]).all()
+        else:
+            assert ticks.has_attitude[k] and tuple(ticks.attitude[k]) == fed["attitude"]
+        assert ticks.stale[k] == fed["stale"]
+    assert [(c.verb, c.reply["ok"]) for c in got.commands] == [("walk", True), ("gait", False)]
+    assert got.commands[1].args == {"gait": "bogus"} and got.commands[1].t == 150 / 500
+    assert got.statuses[0].status == {"mode": "walk", "tick": 0, "faults": []}
+    assert any(log.level == 4 and "over temperature" in log.message for log in got.logs)
+
+
+def test_tf_is_the_attitude_as_a_unit_quaternion(recorded: dict[str, Recorded]) -> None:
+    rec = recorded["hexapod"]
+    with rec.path.open("rb") as stream:
+        _s, _c, message = next(make_reader(stream).iter_messages(topics=["/tf"]))
+    tf = json.loads(message.data)
+    assert (tf["parent_frame_id"], tf["child_frame_id"]) == ("world", "base_link")
+    roll, pitch, yaw = rec.loop.tick_values(1)["attitude"]
+    q = tf["rotation"]
+    assert math.isclose(sum(v * v for v in q.values()), 1.0, rel_tol=1e-12)
+    # rotate the body x axis by q and compare with R = Rz(yaw) Ry(pitch) Rx(roll) e_x
+    x, y, z, w = q["x"], q["y"], q["z"], q["w"]
+    body_x = (1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y))
+    expected = (math.cos(yaw) * math.cos(pitch), math.sin(yaw) * math.cos(pitch),
+                -math.sin(pitch))
+    assert all(math.isclose(a, b, abs_tol=1e-12) for a, b in zip(body_x, expected, strict=True))
+    stamp = tf["timestamp"]
+    assert stamp["sec"] * 10**9 + stamp["nsec"] == message.log_time
+
+
+def test_log_times_follow_loop_time(recorded: dict[str, Recorded]) -> None:
+    rec = recorded["quadruped"]
+    start = read_recording(rec.path).start_time_ns
+    with rec.path.open("rb") as stream:
+        for _s, _c, message in make_reader(stream).iter_messages(topics=["/tick"]):
+            body = json.loads(message.data)
+            assert message.log_time == start + round(body["t"] * 1e9)
