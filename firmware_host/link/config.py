@@ -47,6 +47,8 @@ _TABLE_KEYS = (
     "mode", "listen", "connect", "config", "prefix", "command_rate", "command_burst", "telemetry",
 )
 _ENDPOINT = re.compile(r"^[a-z][a-z0-9-]*/\S+$")
+_IP_PROTOCOLS = frozenset({"tcp", "udp", "tls", "quic", "ws"})
+_PORT = re.compile(r":(\d{1,5})$")
 _RUST_LOCATION = re.compile(r"\s+at /\S+\.rs:\d+\.?")
 
 
@@ -208,12 +210,24 @@ def build_zenoh_config(
 
 
 def check_endpoint(endpoint: object, where: str) -> str:
-    """Return ``endpoint`` if it looks like ``<protocol>/<address>``, else raise."""
+    """Return ``endpoint`` if it looks like ``<protocol>/<address>``, else raise.
+
+    IP transports need ``<host>:<port>`` with a port in 1 … 65535 (0 only for listening,
+    where it means "any free port").
+    """
+    example = f"e.g. {DEFAULT_ENDPOINT} or tls/192.168.1.10:7447"
     if not isinstance(endpoint, str) or not _ENDPOINT.match(endpoint):
         raise LinkConfigError(
-            f"{where}: endpoint {endpoint!r} must look like <protocol>/<address>, "
-            f"e.g. {DEFAULT_ENDPOINT} or tls/192.168.1.10:7447"
+            f"{where}: endpoint {endpoint!r} must look like <protocol>/<address>, {example}"
         )
+    protocol, address = endpoint.split("/", 1)
+    if protocol in _IP_PROTOCOLS:
+        port = _PORT.search(re.split(r"[?#]", address, maxsplit=1)[0])
+        if port is None or not 0 <= int(port.group(1)) <= 65535:
+            raise LinkConfigError(
+                f"{where}: endpoint {endpoint!r} needs <host>:<port> with a port in "
+                f"0 … 65535, {example}"
+            )
     return endpoint
 
 
