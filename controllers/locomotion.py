@@ -119,9 +119,9 @@ class Locomotion:
             gains.matrix(self._signs, batch)  # shape check before anything is built
         n, nj = len(legs), len(layout.joints)
         self._n = n
-        first = self._gaits[gait] if gait is not None else next(iter(self._gaits.values()))
         if gait is not None:
             self.check_gait(gait)
+        first = self._gaits[gait] if gait is not None else next(iter(self._gaits.values()))
         self._cpg = GDCPG(n, first.mu / first.step_length, first.a / first.step_length, batch,
                           pattern_rate=first.pattern_rate / first.step_length,
                           amplitude_channels=3)
