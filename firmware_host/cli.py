@@ -16,13 +16,15 @@ from firmware_host import __version__
 
 # Order here is the order ``gaitd --help`` lists the verbs in.
 VERB_MODULES: tuple[str, ...] = (
+    "firmware_host.verbs.run",
     "firmware_host.verbs.sim",
-    "firmware_host.verbs.demo",
     "firmware_host.verbs.cmd",
     "firmware_host.verbs.watch",
     "firmware_host.verbs.list",
     "firmware_host.verbs.log",
     "firmware_host.verbs.plot",
+    "firmware_host.verbs.check_config",
+    "firmware_host.verbs.demo",
 )
 
 

@@ -1,17 +1,72 @@
-"""Bring a robot up, run the service, bring it down: shared by ``gaitd run`` and ``gaitd sim``."""
+"""Bring a robot up, run the service, bring it down: shared by ``gaitd run`` and ``gaitd sim``.
+
+Order matters (issue 5, reference §4.2): the Zenoh session and the recorder process are
+opened first, then the hardware, then real-time set-up of the control thread — so neither
+Zenoh's threads nor the recorder inherit SCHED_FIFO — and the loop runs.
+"""
 
 from __future__ import annotations
 
 import sys
 from collections.abc import Callable
+from pathlib import Path
 from typing import TextIO
 
-from firmware_host.app import build_locomotion
+from firmware_host import __version__
+from controllers.gaits import gaits_for
+from firmware_host.app import build_locomotion, layout_of
+from firmware_host.budget import bus_budgets
 from firmware_host.buses import open_hardware
 from firmware_host.description.model import RobotDescription
+from firmware_host.link.commands import CommandSpec
+from firmware_host.link.config import LinkConfig, LinkOverrides
+from firmware_host.link.robot import RobotLink
 from firmware_host.realtime import apply_realtime
+from firmware_host.recording.recorder import Recorder
+from firmware_host.recording.records import RecordLayout
 from firmware_host.service import RunSummary, Service
 from firmware_host.service_io import ServiceLinks
+
+
+def open_links(
+    description: RobotDescription,
+    *,
+    network: bool,
+    overrides: LinkOverrides | None = None,
+    record: str | None = None,
+    echo_log: bool = True,
+) -> ServiceLinks:
+    """The Zenoh link (if ``network``) and the recorder (to ``record``, a file or directory;
+    None = no recording). Raises the link's or recorder's errors; opens nothing then."""
+    link = None
+    if network:
+        config = LinkConfig.from_description(
+            description.zenoh, description.robot_id, overrides, Path(description.source)
+        )
+        gaits = tuple(gaits_for(layout_of(description)))
+        link = RobotLink.open(config, CommandSpec(gaits=gaits))
+    recorder = None
+    try:
+        if record is not None:
+            rec = description.recording
+            layout = RecordLayout(
+                description.robot_id,
+                tuple(j.name for j in description.joints),
+                tuple(leg.name for leg in description.legs),
+            )
+            recorder = Recorder.start(
+                record,
+                layout,
+                description.text,
+                __version__,
+                rotate_bytes=int(rec.rotate_megabytes * 1e6),
+                rotate_seconds=rec.rotate_minutes * 60.0,
+            )
+    except BaseException:
+        if link is not None:
+            link.close()
+        raise
+    return ServiceLinks(link, recorder, echo_log=echo_log)
 
 
 def run_service(
@@ -19,14 +74,14 @@ def run_service(
     links: ServiceLinks,
     duration: float | None = None,
     script: Callable[[Service], None] | None = None,
-    on_ready: Callable[[Service], None] | None = None,
 ) -> RunSummary:
     """Open the hardware of ``description`` and run the service on it until it stops.
 
-    The links (network session, recorder) are already open: real-time set-up comes after
-    them so that Zenoh's threads do not inherit SCHED_FIFO (reference §4.2). Raises the
-    drivers' :class:`~drivers.errors.DeviceError` if the hardware cannot be brought up.
+    Raises :class:`~firmware_host.description.reader.ConfigError` for a CAN bus the
+    description overbooks, and the drivers' :class:`~drivers.errors.DeviceError` if the
+    hardware cannot be brought up; then nothing has moved.
     """
+    bus_budgets(description)
     locomotion = build_locomotion(description)
     with open_hardware(description) as hardware:
         rt = description.realtime
@@ -34,8 +89,6 @@ def run_service(
         if report.warning:
             links.log(0.0, "warning", report.warning)
         service = Service(description, hardware, locomotion, links)
-        if on_ready is not None:
-            on_ready(service)
         return service.run(duration=duration, script=script)
 
 

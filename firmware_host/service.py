@@ -70,6 +70,10 @@ class Service:
         self.stand_pose = self._stand_pose()
         self.rest_pose = np.clip(self.stand_pose, lower, upper)
         self.safety = SafetyStage(lower, upper, speed, initial=self.stand_pose)
+        self.joint_names = [j.name for j in description.joints]
+        self.leg_names = [leg.name for leg in description.legs]
+        self.tick_command: Command | None = None  # what the controller ran on this tick
+        self.tick_attitude: Attitude | None = None  # the attitude it was given
         self.mode = Mode.INIT
         self.intent = Intent(gait=description.default_gait)
         self.tick = 0
@@ -78,7 +82,7 @@ class Service:
         self._ramp: PoseRamp | None = None
         self._init_since = 0.0  # monotonic s: positions must be newer than this
         self._init_t = 0.0  # service time when init began
-        self._now = 0.0
+        self.now = 0.0
         self._stopping_requested = False
         self._shutdown_started: float | None = None
         self._imu_was_stale = False
@@ -132,12 +136,16 @@ class Service:
     # ----------------------------------------------------------------- the tick
     def _tick(self, timing: TickTiming) -> None:
         now = timing.wake_ns / 1e9
-        self._now = now
+        self.now = now
         dt = timing.dt_s
         self.t += dt
         self.hardware.collect(now)  # 1. collect
         for command in self.links.poll_commands():  # 2. commands
             command.answer(*self.command(command.verb, command.args))
+        if self.links.lease_expired(now) and self.mode is Mode.WALK:
+            self._log("warning", "command lease expired: stopping")
+            self.command("stop", {})
+
         self._shutdown_step()
         target, velocity = self._control(dt)  # 3. control
         safe = self.safety.apply(target, dt)  # 4. safety
@@ -169,9 +177,11 @@ class Service:
             if self._ramp.done:
                 self._transition(Event.RAMP_DONE)
             return pose, zero
+        self.tick_command = self.tick_attitude = None
         if self.mode in (Mode.STAND, Mode.WALK, Mode.STOPPING):
-            walking = self.mode is Mode.WALK
-            out = self.locomotion.step(dt, self._controller_command(walking), self.attitude())
+            self.tick_command = self._controller_command(self.mode is Mode.WALK)
+            self.tick_attitude = self.attitude()
+            out = self.locomotion.step(dt, self.tick_command, self.tick_attitude)
             if self.mode is Mode.STOPPING and self.locomotion.is_stopped:
                 self._transition(Event.STOPPED)
             return out.position[0], out.velocity[0]
@@ -232,7 +242,7 @@ class Service:
     def _enter(self, mode: Mode) -> None:
         previous, self.mode = self.mode, mode
         if mode is Mode.INIT:
-            self._init_since = self._now
+            self._init_since = self.now
             self._init_t = self.t
         elif mode is Mode.REST:
             self._ramp = PoseRamp(

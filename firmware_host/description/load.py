@@ -12,6 +12,7 @@ import tomllib
 from dataclasses import replace
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 from firmware_host.description.model import (
     BusDescription,
@@ -23,9 +24,10 @@ from firmware_host.description.model import (
     RealtimeDescription,
     RecordingDescription,
     RobotDescription,
-    ZenohDescription,
 )
 from firmware_host.description.reader import ConfigError, TableReader
+from firmware_host.link.config import LinkConfig
+from firmware_host.link.errors import LinkConfigError
 
 SHIPPED_ROBOTS = ("hexapod", "quadruped")
 _ROLES = ("hip", "thigh", "knee", "ankle")
@@ -99,7 +101,7 @@ def parse_description(text: str, file: str = "<description>") -> RobotDescriptio
         feedback=feedback,
         faults=_faults(root.table("faults", {})),
         realtime=_realtime(root.table("realtime", {})),
-        zenoh=_zenoh(root.table("zenoh", {})),
+        zenoh=_zenoh(root, robot_id, file),
         recording=_recording(root.table("recording", {})),
         source=file,
         text=text,
@@ -254,16 +256,14 @@ def _realtime(r: TableReader) -> RealtimeDescription:
     return rt
 
 
-def _zenoh(r: TableReader) -> ZenohDescription:
-    z = ZenohDescription(
-        mode=r.string("mode", "peer", choices=("peer", "client")),  # type: ignore[arg-type]
-        listen=tuple(r.strings("listen", ["tcp/127.0.0.1:7447"])),
-        connect=tuple(r.strings("connect", [])),
-        config_file=r.string("config_file", ""),
-        prefix=r.string("prefix", "gaitd"),
-    )
-    r.finish()
-    return z
+def _zenoh(root: TableReader, robot_id: str, file: str) -> dict[str, Any]:
+    """The ``[zenoh]`` table, validated by the link that will use it."""
+    table = dict(root.raw("zenoh", {}))
+    try:
+        LinkConfig.from_description(table, robot_id, source=Path(file))
+    except LinkConfigError as err:
+        raise ConfigError(file, "zenoh", str(err)) from err
+    return table
 
 
 def _recording(r: TableReader) -> RecordingDescription:

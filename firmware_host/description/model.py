@@ -5,8 +5,9 @@ Units: angles in radians, times in seconds, rates in hertz, baud and bit rates i
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 Role = Literal["hip", "thigh", "knee", "ankle"]
 Side = Literal["left", "right"]
@@ -99,15 +100,6 @@ class RealtimeDescription:
 
 
 @dataclass(frozen=True)
-class ZenohDescription:
-    mode: Literal["peer", "client"] = "peer"
-    listen: tuple[str, ...] = ("tcp/127.0.0.1:7447",)
-    connect: tuple[str, ...] = ()
-    config_file: str = ""
-    prefix: str = "gaitd"
-
-
-@dataclass(frozen=True)
 class RecordingDescription:
     enabled: bool = True
     directory: str = "/var/lib/gaitd/recordings"
@@ -129,7 +121,7 @@ class RobotDescription:
     feedback: tuple[tuple[str, FeedbackDescription], ...] = ()  # gait → gains override
     faults: FaultPolicy = field(default_factory=FaultPolicy)
     realtime: RealtimeDescription = field(default_factory=RealtimeDescription)
-    zenoh: ZenohDescription = field(default_factory=ZenohDescription)
+    zenoh: Mapping[str, Any] = field(default_factory=dict)   # [zenoh], see firmware_host.link.config
     recording: RecordingDescription = field(default_factory=RecordingDescription)
     source: str = ""  # the file it came from
     text: str = ""  # the TOML text itself (stored in recordings)

@@ -133,6 +133,13 @@ class TableReader:
             raise self.error(name, "must define at least one entry")
         return readers
 
+    def raw(self, name: str, default: Mapping[str, Any]) -> Mapping[str, Any]:
+        """A table handed on as it is, to be validated by the code that owns its keys."""
+        value = self._raw(name, default)
+        if not isinstance(value, Mapping):
+            raise self.error(name, f"expected a table, got {value!r}")
+        return value
+
     def keys(self) -> list[str]:
         return list(self._data)
 

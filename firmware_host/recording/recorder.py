@@ -21,11 +21,13 @@ most its ``timeout``.
 
 from __future__ import annotations
 
+import array
 import contextlib
 import fcntl
 import multiprocessing
 import os
 import select
+import termios
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -155,6 +157,8 @@ class Recorder:
         frame = self._codec.pack(tick, t, dt, lateness_us, self._dropped, attitude, stale,
                                  target, measured, phase, amplitude, offset, feed, support)
         if mode != self._mode or gait != self._gait or command != self._command:
+            if not isinstance(command, Mapping):
+                raise TypeError(f"command must be a mapping, got {type(command).__name__}")
             state = json_frame(Kind.STATE, {"mode": mode, "gait": gait, "command": command})
             if not self._send(state):
                 return self._drop()
@@ -202,6 +206,15 @@ class Recorder:
         """Why the recorder stopped (disk full, unwritable directory, died), or None."""
         self._collect(0.0)
         return self._error
+
+    @property
+    def backlog(self) -> int:
+        """Bytes handed over that the recorder has not read yet (0 once it is gone)."""
+        if self._broken or self._closed:
+            return 0
+        buffer = array.array("i", [0])
+        fcntl.ioctl(self._fd, termios.FIONREAD, buffer)
+        return buffer[0]
 
     @property
     def pid(self) -> int:

@@ -9,7 +9,7 @@ messages are JSON frames. The recorder process turns all of it into MCAP JSON me
 
 Tick payload, little endian, no padding (J joints, L legs)::
 
-    q tick   d t [s]   d dt [s]   d lateness [µs]   Q records dropped so far
+    Q tick   d t [s]   d dt [s]   d lateness [µs]   Q records dropped so far
     B flags (1 = attitude present, 2 = attitude stale)   d roll  d pitch  d yaw [rad]
     J·d target [rad]   J·d measured [rad, NaN = not measured]
     L·d phase [rad]    L·d amplitude   L·d offset   L·d feed [rad]   L·? support
@@ -33,7 +33,7 @@ FRAME = struct.Struct("<IB")
 
 _F8 = np.dtype("<f8")
 _BOOL = np.dtype(np.bool_)
-_TICK_SCALARS = "qdddQBddd"
+_TICK_SCALARS = "QdddQBddd"
 _ATTITUDE = 1
 _STALE = 2
 
@@ -136,13 +136,20 @@ class TickCodec:
         than J (joints) or L (legs) values raises :class:`ValueError`."""
         if attitude is None:
             flags, roll, pitch, yaw = (_STALE if stale else 0), math.nan, math.nan, math.nan
-        else:
+        elif len(attitude) == 3:
             flags = _ATTITUDE | (_STALE if stale else 0)
             roll, pitch, yaw = attitude
+        else:
+            raise ValueError(f"attitude must be (roll, pitch, yaw) or None, got {attitude!r}")
+        try:
+            head = self._head.pack(self.payload_size, Kind.TICK, tick, t, dt, lateness_us,
+                                   dropped, flags, roll, pitch, yaw)
+        except struct.error as err:
+            raise ValueError(f"tick record: tick must be an int >= 0, and t, dt, lateness_us "
+                             f"and the attitude must be numbers ({err})") from err
         asarray = np.asarray
         frame = b"".join((
-            self._head.pack(self.payload_size, Kind.TICK, tick, t, dt, lateness_us, dropped,
-                            flags, roll, pitch, yaw),
+            head,
             asarray(target, _F8).tobytes(), asarray(measured, _F8).tobytes(),
             asarray(phase, _F8).tobytes(), asarray(amplitude, _F8).tobytes(),
             asarray(offset, _F8).tobytes(), asarray(feed, _F8).tobytes(),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 from dataclasses import replace
 
@@ -13,9 +14,10 @@ from firmware_host.description.load import (
     shipped_description_path,
 )
 from firmware_host.description.reader import ConfigError
-from firmware_host.runner import print_summary, run_service
+from firmware_host.link.cliargs import add_robot_link_arguments, robot_link_overrides
+from firmware_host.link.errors import LinkError
+from firmware_host.runner import open_links, print_summary, run_service
 from firmware_host.service import Service
-from firmware_host.service_io import ServiceLinks
 from firmware_host.simulation import SimulatedRobot, SimulationError
 from sim_stub.terrain import TERRAINS
 
@@ -25,14 +27,15 @@ DEFAULT_DURATION_S = 12.0
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser(
         "sim",
-        help="run the service on a simulated robot (the default: hexapod, tripod gait)",
+        help="run the service on a simulated robot (default: hexapod, tripod gait)",
         description=(
-            "Run the gaitd service - the same loop, state machine, safety, sd_notify and "
-            "signal handling as 'gaitd run' - on simulated hardware: LX-224HV servos on "
-            "pseudo-terminals, MIT motors behind a socketcand server on 127.0.0.1, a "
-            "simulated IMU, and a kinematic body. It stands up, walks in the chosen gait "
-            "and, after --duration seconds (or Ctrl-C), stops, rests, unloads and prints "
-            "a summary."
+            "Run the gaitd service - the same loop, state machine, safety, Zenoh link, "
+            "sd_notify and signal handling as 'gaitd run' - on simulated hardware: "
+            "LX-224HV servos on pseudo-terminals, MIT motors behind a socketcand server "
+            "on 127.0.0.1, a simulated IMU and a kinematic body. It stands up, walks in "
+            "the chosen gait and, after --duration seconds (or Ctrl-C / SIGTERM), stops, "
+            "rests, unloads and prints a summary. While it runs, 'gaitd cmd' and "
+            "'gaitd watch' reach it on tcp/127.0.0.1:7447."
         ),
     )
     parser.add_argument(
@@ -50,7 +53,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         type=float,
         default=DEFAULT_DURATION_S,
         metavar="S",
-        help=f"seconds before the walk-down starts (default {DEFAULT_DURATION_S:g})",
+        help=f"seconds before the walk-down (default {DEFAULT_DURATION_S:g})",
     )
     parser.add_argument(
         "--rate",
@@ -64,6 +67,15 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         default="flat",
         help="ground the body walks on: flat, or the paper's slope device",
     )
+    parser.add_argument(
+        "--record", metavar="FILE", help="record every tick to this MCAP file (or directory)"
+    )
+    parser.add_argument(
+        "--no-network",
+        action="store_true",
+        help="do not open the Zenoh link (no commands, no telemetry)",
+    )
+    add_robot_link_arguments(parser)
     parser.set_defaults(func=run)
 
 
@@ -76,12 +88,23 @@ def run(args: argparse.Namespace) -> int:
                 raise ConfigError(str(path), "--rate", f"{args.rate} is outside [1, 2000] Hz")
             description = replace(description, rate_hz=args.rate)
         gait = args.gait or description.default_gait
+        if args.duration <= 0:
+            raise ConfigError(str(path), "--duration", "must be a positive number of seconds")
     except (ConfigError, ValueError) as err:
         print(f"gaitd sim: {err}", file=sys.stderr)
         return 2
-    if args.duration <= 0:
-        print("gaitd sim: --duration must be positive", file=sys.stderr)
-        return 2
+    # python-can's socketcand client warns about every TCP read that splits a frame.
+    logging.getLogger("can.interfaces.socketcand").setLevel(logging.ERROR)
+    try:
+        links = open_links(
+            description,
+            network=not args.no_network,
+            overrides=robot_link_overrides(args),
+            record=args.record,
+        )
+    except (LinkError, OSError, ValueError) as err:
+        print(f"gaitd sim: {err}", file=sys.stderr)
+        return 1
     walked = False
 
     def walk_once_standing(service: Service) -> None:
@@ -93,7 +116,6 @@ def run(args: argparse.Namespace) -> int:
                 print(f"gaitd sim: {reply}", file=sys.stderr)
                 service.request_shutdown()
 
-    links = ServiceLinks()
     try:
         with SimulatedRobot(description, terrain=args.terrain) as robot:
             print(
