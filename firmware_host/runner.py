@@ -12,8 +12,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TextIO
 
-from firmware_host import __version__
 from controllers.gaits import gaits_for
+from firmware_host import __version__
 from firmware_host.app import build_locomotion, layout_of
 from firmware_host.budget import bus_budgets
 from firmware_host.buses import open_hardware
