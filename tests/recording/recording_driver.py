@@ -85,6 +85,12 @@ class SyntheticLoop:
         if k == 100:
             rec.log(t, "error", "gaitd.safety", "servo FL_knee over temperature")
 
+    @staticmethod
+    def event_count(start: int, stop: int) -> int:
+        """Commands, status and log records :meth:`events` makes for ticks start..stop-1."""
+        ticks = range(start, stop)
+        return sum((k in (5, 150)) + (k % 50 == 0) + (k == 100) for k in ticks)
+
     def run(self, rec: Recorder, ticks: int, *, start: int = 0, paced: bool = True) -> int:
         """Feed ``ticks`` ticks from ``start``; paced at the rate or back to back.
         Returns how many the recorder accepted."""

@@ -12,6 +12,7 @@ from conftest import TICKS, Recorded
 from mcap.reader import make_reader
 from recording_driver import ROBOTS, SOFTWARE
 
+from firmware_host.recording.messages import quaternion
 from firmware_host.recording.reader import read_recording
 from firmware_host.recording.schemas import CHANNELS
 
@@ -89,14 +90,29 @@ def test_tf_is_the_attitude_as_a_unit_quaternion(recorded: dict[str, Recorded]) 
     roll, pitch, yaw = rec.loop.tick_values(1)["attitude"]
     q = tf["rotation"]
     assert math.isclose(sum(v * v for v in q.values()), 1.0, rel_tol=1e-12)
-    # rotate the body x axis by q and compare with R = Rz(yaw) Ry(pitch) Rx(roll) e_x
-    x, y, z, w = q["x"], q["y"], q["z"], q["w"]
-    body_x = (1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y))
-    expected = (math.cos(yaw) * math.cos(pitch), math.sin(yaw) * math.cos(pitch),
-                -math.sin(pitch))
-    assert all(math.isclose(a, b, abs_tol=1e-12) for a, b in zip(body_x, expected, strict=True))
+    _assert_rotation(q, roll, pitch, yaw)
     stamp = tf["timestamp"]
     assert stamp["sec"] * 10**9 + stamp["nsec"] == message.log_time
+
+
+@pytest.mark.parametrize("roll,pitch,yaw", [(0.3, -0.7, 2.0), (-2.5, 1.2, -0.4), (0, 0, 0)])
+def test_quaternion_turns_yaw_then_pitch_then_roll(roll: float, pitch: float,
+                                                   yaw: float) -> None:
+    _assert_rotation(quaternion(roll, pitch, yaw), roll, pitch, yaw)
+
+
+def _assert_rotation(q: dict[str, float], roll: float, pitch: float, yaw: float) -> None:
+    x, y, z, w = q["x"], q["y"], q["z"], q["w"]
+    from_q = np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+    cr, sr, cp, sp, cy, sy = (f(a) for a in (roll, pitch, yaw) for f in (math.cos, math.sin))
+    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    np.testing.assert_allclose(from_q, rz @ ry @ rx, atol=1e-12)
 
 
 def test_log_times_follow_loop_time(recorded: dict[str, Recorded]) -> None:
