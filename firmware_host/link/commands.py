@@ -7,8 +7,9 @@ of the verb's arguments (an empty payload means ``{}``)::
     speed      {"speed": 0.8}          frequency scale (CommandSpec.speed, × base frequency)
     amplitude  {"amplitude": 0.5}      amplitude scale (CommandSpec.amplitude, × nominal)
     heading    {"heading": 0.3}        yaw reference (CommandSpec.heading, rad)
-    walk       {} or {"lease": 2.0}    start walking; with a lease (s) the robot stops and
-                                       stands unless some command renews it in time
+    walk       {} or {"lease": 2.0}    start walking, optionally with any of gait, speed,
+                                       amplitude, heading; with a lease (s) the robot stops
+                                       and stands unless some command renews it in time
     renew      {}                      renew the walking lease, change nothing else
     stand, stop, rest, estop, clear, status   {}
 
@@ -77,7 +78,13 @@ VERBS: Mapping[str, Mapping[str, _Field]] = {
     "speed": {"speed": _Field("speed", required=True)},
     "amplitude": {"amplitude": _Field("amplitude", required=True)},
     "heading": {"heading": _Field("heading", required=True)},
-    "walk": {"lease": _Field("lease", required=False)},
+    "walk": {
+        "gait": _Field("gait", required=False),
+        "speed": _Field("speed", required=False),
+        "amplitude": _Field("amplitude", required=False),
+        "heading": _Field("heading", required=False),
+        "lease": _Field("lease", required=False),
+    },
     "renew": {},
     "stand": {},
     "stop": {},

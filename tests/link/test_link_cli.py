@@ -27,8 +27,9 @@ def test_cmd_prints_the_ack_and_exits_zero(robot: TestRobot, capsys: Capture) ->
     assert json.loads(capsys.readouterr().out)["state"]["speed"] == 0.5
     assert cli(robot, "cmd", "heading", "--json", '{"heading": -0.25}') == 0
     assert json.loads(capsys.readouterr().out)["state"]["heading"] == -0.25
-    assert cli(robot, "cmd", "walk", "lease=30") == 0
-    assert robot.snapshot()["state"]["mode"] == "walk"
+    assert cli(robot, "cmd", "walk", "gait=tetrapod", "speed=1.5", "lease=30") == 0
+    state = robot.snapshot()["state"]
+    assert (state["mode"], state["gait"], state["speed"]) == ("walk", "tetrapod", 1.5)
 
 
 def test_cmd_prints_the_refusal_and_exits_one(robot: TestRobot, capsys: Capture) -> None:

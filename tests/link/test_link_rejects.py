@@ -34,6 +34,8 @@ BAD_QUERIES = [
     pytest.param("cmd/speed", b'{"speed": 2.5}', "speed 2.5 is outside 0 … 2", id="too-high"),
     pytest.param("cmd/heading", b'{"heading": -4}', "heading -4 is outside", id="too-low"),
     pytest.param("cmd/walk", b'{"lease": 0}', "lease 0 is outside 0.1 … 60 s", id="lease-range"),
+    pytest.param("cmd/walk", b'{"speed": 0.5, "gait": "gallop"}', "unknown gait 'gallop'",
+                 id="walk-with-a-bad-setting"),
     pytest.param("cmd/gait", b'{"gait": "trott"}',
                  "unknown gait 'trott'; known: tripod, tetrapod, wave", id="unknown-gait"),
     pytest.param("cmd/speed", b'{"speed": 1, "speed": 1.5}', "given twice", id="duplicate"),
