@@ -14,9 +14,9 @@ One :class:`LX224Bus` per serial port (DESIGN §2 step 1 and 5, reference §5):
   if its reply, turnaround included, is expected before the next tick, so only a late or
   missing reply can delay a write (by at most ``reply_timeout``; ``stats.batches_deferred``).
 - Reads go round-robin over positions; every ``telemetry_every``-th read slot goes to
-  voltage and temperature instead. A servo that misses a reply is asked again at once, so
-  one that stops answering is reported (``responding`` False) within a tick or two of its
-  turn.
+  voltage and temperature instead. A servo that misses a reply is asked again at once
+  (with another command, so a late reply cannot pass for the retry's), so one that stops
+  answering is reported (``responding`` False) within a tick or two of its turn.
 
 ``now`` is the caller's CLOCK_MONOTONIC time in seconds at the moment of the call (not the
 tick start): the wire-time accounting and reply deadlines are computed from it.
@@ -40,7 +40,7 @@ import numpy as np
 from drivers.errors import DeviceIOError
 from drivers.lx224.health import BusStats, HealthTracker, ServoHealth
 from drivers.lx224.joints import FloatArray, JointMap, ServoJoint
-from drivers.lx224.port import detect_echo, open_port, read_available, write_all
+from drivers.lx224.port import Transport, detect_echo, open_port
 from drivers.lx224.protocol import Command, decode_reply, encode_request, reply_length
 from drivers.lx224.timing import RateReport, byte_time, sustainable_rate
 from drivers.lx224.wire import parse_frames
@@ -129,18 +129,18 @@ class LX224Bus:
         self._batch: bytes | None = None
         self._control = bytearray()
         self._pending: _Pending | None = None
-        self._retry: int | None = None
+        self._retry: tuple[int, Command] | None = None
         self._sweep: deque[int] | None = None
         self._swept: set[int] = set()
         self._next_position = 0
         self._next_telemetry = 0
         self._slot = 0
         self.transport_error: str | None = None
-        self._port = open_port(url_or_path, baud)
+        self._port = Transport(open_port(url_or_path, baud))
         try:
             wait = 20 * self._bt + reply_latency + max(reply_timeout, 0.02)
             self.echo = detect_echo(self._port, self._map.ids[0], wait) if echo == "auto" else echo
-            self._port.reset_input_buffer()
+            self._port.discard_input()
         except BaseException:
             self._port.close()
             raise
@@ -212,8 +212,9 @@ class LX224Bus:
 
     def fileno(self) -> int:
         """The port's descriptor for select(); OSError for ports that have none."""
-        fd: int = self._port.fileno()
-        return fd
+        if self._port.fd is None:
+            raise OSError(f"servo bus {self.url!r} has no file descriptor")
+        return self._port.fd
 
     def sustainable_rate(self, n_servos: int, tick_period: float) -> RateReport:
         """What this bus's settings sustain for ``n_servos`` at ``tick_period`` [s]."""
@@ -262,7 +263,7 @@ class LX224Bus:
             if self._control and self.transport_error is None:
                 end = self._pending.deadline if self._pending else self._clock()
                 time.sleep(max(0.0, end - self._clock()))
-                write_all(self._port, bytes(self._control))
+                self._port.write(bytes(self._control))
                 self._control.clear()
         except DeviceIOError:
             pass
@@ -300,7 +301,7 @@ class LX224Bus:
 
     def _receive(self, now: float) -> None:
         try:
-            data = read_available(self._port)
+            data = self._port.read()
         except DeviceIOError as err:
             self._fail(err)
             return
@@ -337,10 +338,12 @@ class LX224Bus:
                 and max(now, self._clock()) >= p.earliest
             ):
                 self._pending = None
+                in_time = True
             else:
                 self._stats.late_replies += 1
+                in_time = False
             self._stats.replies += 1
-            self._store(index, msg.command, msg.values[0], now)
+            self._store(index, msg.command, msg.values[0], now, in_time)
 
     def _on_echo(self, servo_id: int, command: int, now: float) -> None:
         """The echo of the awaited request proves it has left by ``now``: when that is later
@@ -353,7 +356,7 @@ class LX224Bus:
                 deadline = max(p.deadline, expected + self.reply_timeout)
                 self._pending = _Pending(p.index, p.command, p.earliest, p.expected, deadline)
 
-    def _store(self, index: int, command: Command, value: int, now: float) -> None:
+    def _store(self, index: int, command: Command, value: int, now: float, in_time: bool) -> None:
         if command is Command.POS_READ:
             if not _PLAUSIBLE_UNITS[0] <= value <= _PLAUSIBLE_UNITS[1]:
                 self._stats.invalid_positions += 1
@@ -365,7 +368,7 @@ class LX224Bus:
             self._health.vin_mv[index] = value
         else:
             self._health.temperature_c[index] = value
-        self._health.seen(index, now)
+        self._health.seen(index, now, in_time)
 
     def _pump(self, now: float) -> None:
         """Transmit whatever is due, never while a reply is due (the half-duplex rule)."""
@@ -376,7 +379,12 @@ class LX224Bus:
             self._pending = None
             self._stats.replies_missed += 1
             if self._health.miss(pending.index) == 1 and self._sweep is None:
-                self._retry = pending.index
+                # Ask again at once, with another command, so that the missed reply
+                # arriving late cannot pass for the answer to the retry.
+                other = (
+                    Command.TEMP_READ if pending.command is Command.POS_READ else Command.POS_READ
+                )
+                self._retry = (pending.index, other)
             self._flush_partial(now)
         # A caller's ``now`` can be stale by a scheduling stall; a request that left later
         # than the driver believes would time out early and collide with its own reply.
@@ -404,7 +412,7 @@ class LX224Bus:
         if out:
             self._control.clear()
             try:
-                write_all(self._port, bytes(out))
+                self._port.write(bytes(out))
             except DeviceIOError as err:
                 self._fail(err)
                 return
@@ -423,7 +431,7 @@ class LX224Bus:
         if self._sweep is not None:
             return (self._sweep[0], Command.POS_READ) if self._sweep else None
         if self._retry is not None:
-            return self._retry, Command.POS_READ
+            return self._retry
         every = self.telemetry_every
         if every and self._slot % every == every - 1:
             k = self._next_telemetry
@@ -455,7 +463,7 @@ def _wait_readable(buses: Sequence[LX224Bus], timeout: float) -> list[LX224Bus]:
     for bus in buses:
         try:
             fds[bus.fileno()] = bus
-        except (OSError, AttributeError):  # a URL transport without a descriptor: poll
+        except OSError:  # a URL transport without a descriptor: poll
             timeout = min(timeout, 0.0005)
     if not fds:
         time.sleep(timeout)

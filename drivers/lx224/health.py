@@ -17,7 +17,9 @@ class ServoHealth:
 
     ``last_seen``, ``voltage_mv`` and ``temperature_c`` are NaN until first read;
     ``last_seen`` is on the caller's clock (the ``now`` passed in, seconds). ``responding``
-    is False until the first reply and after ``miss_limit`` consecutive missed replies.
+    is False until the first reply and after ``miss_limit`` consecutive missed replies; a
+    reply that comes after its timeout (``late_replies``) is used, but does not count as
+    answering.
     """
 
     servo_id: int
@@ -25,6 +27,7 @@ class ServoHealth:
     responding: bool
     replies: int
     replies_missed: int
+    late_replies: int
     consecutive_missed: int
     checksum_errors: int
     last_seen: float
@@ -76,6 +79,7 @@ class HealthTracker:
         self.max_temperature_c = max_temperature_c
         self.replies = np.zeros(n, dtype=np.int64)
         self.missed = np.zeros(n, dtype=np.int64)
+        self.late = np.zeros(n, dtype=np.int64)
         self.consecutive = np.zeros(n, dtype=np.int64)
         self.checksum_errors = np.zeros(n, dtype=np.int64)
         self.last_seen = np.full(n, np.nan)
@@ -83,10 +87,13 @@ class HealthTracker:
         self.temperature_c = np.full(n, np.nan)
         self.transport_failed = False
 
-    def seen(self, index: int, now: float) -> None:
+    def seen(self, index: int, now: float, in_time: bool) -> None:
         self.replies[index] += 1
-        self.consecutive[index] = 0
         self.last_seen[index] = now
+        if in_time:
+            self.consecutive[index] = 0
+        else:
+            self.late[index] += 1
 
     def miss(self, index: int) -> int:
         """Count a missed reply; returns the servo's consecutive misses."""
@@ -111,6 +118,7 @@ class HealthTracker:
                     ),
                     replies=int(self.replies[i]),
                     replies_missed=int(self.missed[i]),
+                    late_replies=int(self.late[i]),
                     consecutive_missed=int(self.consecutive[i]),
                     checksum_errors=int(self.checksum_errors[i]),
                     last_seen=float(self.last_seen[i]),

@@ -90,7 +90,7 @@ def test_eighteen_servos_follow_targets_on_one_two_three_buses(
     for sim, bus, target in zip(sims, buses, last, strict=True):
         reached = np.array([s.position_units for s in sim.servos])
         expected = bus._map.to_units(target)
-        assert np.abs(reached - expected).max() <= 1.0
+        assert np.abs(reached - expected).max() <= 1.0, (bus.stats, sim.frames_heard)
         assert all(h.responding for h in bus.health), bus.health
         assert not np.isnan(bus.positions).any()
         # Measured positions lag the targets by at most a sweep; they must be in range.

@@ -1,0 +1,155 @@
+"""Every injected fault is detected and reported while the other servos keep being driven."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+from test_lx224_bus import joints_for, make_bus, run_ticks, targets_at
+
+from drivers.lx224.bus import LX224Bus, serve_until
+from drivers.lx224.health import ServoHealth
+from sim_stub.lx224_bus import SimServoBus
+from sim_stub.lx224_faults import Absent, BadChecksum, DelayReplies, DropReplies, Fault, Silent
+from sim_stub.lx224_servo import SimServo
+
+__all__ = ["make_bus"]  # the fixture, re-exported for pytest
+
+MakeSim = Callable[..., SimServoBus]
+PERIOD = 0.02
+TIMEOUT = 0.01  # short enough that two misses fit in a tick, long enough for this machine
+IDS = range(1, 7)
+FAULTY = 3
+
+
+def _tick_until(bus: LX224Bus, done: Callable[[], bool], first: int, limit: int = 50) -> int:
+    """Run ticks from ``first`` until ``done()``; the tick index reached."""
+    k = first
+    while not done():
+        assert k < first + limit, f"not reached in {limit} ticks: {bus.health}"
+        run_ticks([bus], 1, PERIOD, first=k)
+        k += 1
+    return k
+
+
+def _settled(servo: SimServo) -> float:
+    """The servo's position once it has stopped moving (speed limit: ≤ 0.4 s here)."""
+    before = servo.position_units
+    for _ in range(40):
+        time.sleep(PERIOD)
+        now = servo.position_units
+        if now == before:
+            return now
+        before = now
+    raise AssertionError("servo never settled")
+
+
+def _faulty(bus: LX224Bus) -> ServoHealth:
+    return bus.health[FAULTY - 1]
+
+
+def _others(bus: LX224Bus) -> list[ServoHealth]:
+    return [h for h in bus.health if h.servo_id != FAULTY]
+
+
+@pytest.mark.parametrize(
+    "fault",
+    [
+        Absent(FAULTY),
+        Silent(FAULTY),
+        DropReplies(FAULTY, 1.0),
+        DelayReplies(FAULTY, 2 * TIMEOUT),
+        BadChecksum(FAULTY, 1.0),
+    ],
+    ids=lambda f: type(f).__name__,
+)
+def test_servo_that_stops_answering_is_reported_within_a_few_ticks(
+    make_sim: MakeSim, make_bus: Callable[..., LX224Bus], fault: Fault
+) -> None:
+    sim = make_sim(IDS)
+    bus = make_bus(sim.port, joints_for(IDS), tick_period=PERIOD, echo=False, reply_timeout=TIMEOUT)
+    first = _tick_until(bus, lambda: all(h.responding for h in bus.health), 0)
+    sim.inject(fault)
+    held = _settled(sim.servo(FAULTY))  # the last move it heard completes
+    ticks = _tick_until(bus, lambda: not _faulty(bus).responding, first) - first
+    # Reported on the second miss in a row: its turn, then the immediate retry.
+    assert _faulty(bus).replies_missed == 2
+    assert ticks <= 10  # a few ticks; generous because this machine is shared
+    last = run_ticks([bus], 5, PERIOD, first=first + ticks)[0]
+    serve_until([bus], time.monotonic() + 3 * TIMEOUT)
+    assert all(h.responding for h in _others(bus)), bus.health
+    reached = np.array([s.position_units for s in sim.servos])
+    others = [i for i in range(6) if i != FAULTY - 1]
+    expected = bus._map.to_units(last)
+    assert np.abs(reached[others] - expected[others]).max() <= 1.0, "others keep being driven"
+    health = _faulty(bus)
+    assert health.replies_missed >= 2
+    if isinstance(fault, DelayReplies):
+        assert health.late_replies >= 1
+    if isinstance(fault, BadChecksum):
+        assert health.checksum_errors >= 2
+    if isinstance(fault, Absent):
+        assert sim.servo(FAULTY).position_units == held, "an absent servo hears nothing"
+    else:
+        assert sim.servo(FAULTY).position_units == pytest.approx(expected[FAULTY - 1], abs=1)
+
+
+def test_dropped_replies_are_counted_and_a_recovered_servo_responds_again(
+    make_sim: MakeSim, make_bus: Callable[..., LX224Bus]
+) -> None:
+    sim = make_sim(IDS, seed=3)
+    bus = make_bus(sim.port, joints_for(IDS), tick_period=PERIOD, echo=False, reply_timeout=TIMEOUT)
+    run_ticks([bus], 3, PERIOD)
+    sim.inject(DropReplies(FAULTY, 0.5))
+    run_ticks([bus], 15, PERIOD, first=3)
+    assert _faulty(bus).replies_missed >= 2
+    sim.inject(Silent(FAULTY))
+    run_ticks([bus], 10, PERIOD, first=18)
+    assert not _faulty(bus).responding
+    sim.clear_faults()
+    run_ticks([bus], 10, PERIOD, first=28)
+    assert _faulty(bus).responding, "a servo that answers again is reported again"
+
+
+def test_over_temperature_and_supply_out_of_range_are_flagged(
+    make_sim: MakeSim, make_bus: Callable[..., LX224Bus]
+) -> None:
+    sim = make_sim(IDS)
+    bus = make_bus(
+        sim.port,
+        joints_for(IDS),
+        tick_period=PERIOD,
+        echo=False,
+        reply_timeout=TIMEOUT,
+        telemetry_every=2,
+    )
+    sim.servo(2).temperature_c = 80
+    sim.servo(4).vin_mv = 8000
+    run_ticks([bus], 15, PERIOD)
+    assert bus.transport_error is None
+    health = bus.health
+    assert health[1].over_temperature and health[1].temperature_c == 80
+    assert health[3].voltage_out_of_range and health[3].voltage_mv == 8000
+    assert not any(h.over_temperature for i, h in enumerate(health) if i != 1)
+    assert not any(h.voltage_out_of_range for i, h in enumerate(health) if i != 3)
+    assert all(h.responding for h in health)
+    assert not math.isnan(health[0].voltage_mv)
+
+
+def test_late_replies_never_make_the_driver_talk_over_the_servo(
+    make_sim: MakeSim, make_bus: Callable[..., LX224Bus]
+) -> None:
+    sim = make_sim(IDS)
+    bus = make_bus(sim.port, joints_for(IDS), tick_period=PERIOD, echo=False)  # 50 ms timeout
+    sim.inject(DelayReplies(FAULTY, PERIOD / 2))  # late, but well within the reply timeout
+    run_ticks([bus], 15, PERIOD)
+    serve_until([bus], time.monotonic() + 0.1)
+    assert sim.collisions == 0
+    assert all(h.responding for h in bus.health)
+    assert _faulty(bus).replies_missed == 0
+    np.testing.assert_allclose(
+        [s.position_units for s in sim.servos], bus._map.to_units(targets_at(14, 6)), atol=1
+    )
