@@ -264,3 +264,19 @@ def test_port_failure_mid_run_becomes_status_not_an_exception(
     assert not any(h.responding for h in bus.health)
     with pytest.raises(DeviceIOError):
         bus.read_all_positions(0.1)
+
+
+def test_read_only_ticks_read_positions_and_command_nothing(
+    make_sim: MakeSim, make_bus: Callable[..., LX224Bus]
+) -> None:
+    sim = make_sim(range(1, 5), positions=[450, 500, 550, 600])
+    bus = make_bus(sim.port, joints_for(range(1, 5)), tick_period=0.02, echo=False)
+    deadline = time.monotonic()
+    for _ in range(5):
+        bus.collect(time.monotonic())
+        bus.read_only(time.monotonic())
+        deadline += 0.02
+        serve_until([bus], deadline)
+    assert bus.positions == pytest.approx(np.array([-50, 0, 50, 100]) * UNIT_RAD)
+    assert not any(s.loaded for s in sim.servos), "no move was sent"
+    assert bus.stats.batches_sent == 0 and bus.stats.replies >= 4
