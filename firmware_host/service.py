@@ -15,7 +15,7 @@ from types import FrameType
 import numpy as np
 
 from controllers.locomotion import Attitude, Command, Locomotion
-from firmware_host.clock import DeadlineClock, LoopStats, TickTiming
+from firmware_host.clock import DeadlineClock, LoopSnapshot, LoopStats, TickTiming
 from firmware_host.commanding import CommandRefusedError, Intent, apply_command
 from firmware_host.description.model import RobotDescription
 from firmware_host.hardware import Hardware
@@ -40,6 +40,7 @@ class RunSummary:
     lateness_max_us: float = 0.0
     faults: list[str] = field(default_factory=list)
     final_mode: str = ""
+    loop: LoopSnapshot | None = None   # whole-run lateness and work-time statistics
 
 
 class Service:
@@ -122,6 +123,7 @@ class Service:
             self.summary.lateness_p99_us = final.lateness_p99_us
             self.summary.lateness_max_us = final.lateness_max_us
             self.summary.final_mode = self.mode.value
+            self.summary.loop = final
         return self.summary
 
     def request_shutdown(self) -> None:
