@@ -6,7 +6,7 @@ lateness p50 / p99 / max, work time and overruns, beside a bare deadline loop do
 work at the same rates in the same run (the machine's own floor).
 
     python benchmarks/bench_service.py            # 60 s per row
-    python benchmarks/bench_service.py --quick    # 3 s per row
+    python benchmarks/bench_service.py --quick    # 2 s per row
 """
 
 from __future__ import annotations
@@ -50,9 +50,9 @@ def measure_service(robot: str, rate_hz: float, duration_s: float) -> tuple[Loop
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="3 s per row instead of 60 s")
+    parser.add_argument("--quick", action="store_true", help="2 s per row instead of 60 s")
     args = parser.parse_args(argv)
-    duration = 3.0 if args.quick else 60.0
+    duration = 2.0 if args.quick else 60.0
     logging.getLogger("can.interfaces.socketcand").setLevel(logging.ERROR)
     rows: list[tuple[str, float, LoopSnapshot]] = []
     faults = []

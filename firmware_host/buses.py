@@ -25,6 +25,10 @@ from firmware_host.hardware import Hardware, JointBus
 
 FloatArray = npt.NDArray[np.float64]
 
+# Consecutive unanswered reads before an LX-224HV servo counts as not responding; with the
+# time condition in ``LxJointBus.lost`` this keeps a brief CPU stall from reading as a fault.
+LX_MISS_LIMIT = 3
+
 
 class MitJointBus:
     """MIT-protocol motors on one CAN bus (drivers.mit_can), armed at construction."""
@@ -210,6 +214,7 @@ class LxJointBus:
             baud=bus.baud,
             echo=echo,  # type: ignore[arg-type]
             tick_period=tick_period,
+            miss_limit=LX_MISS_LIMIT,
         )
 
     def collect(self, now: float) -> None:
