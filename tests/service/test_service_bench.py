@@ -1,0 +1,21 @@
+"""The service benchmark runs (quick) and prints a row per robot and rate beside the floor."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_service.py"
+
+
+def test_quick_run_prints_floor_and_service_rows() -> None:
+    result = subprocess.run(
+        [sys.executable, str(BENCH), "--quick"], capture_output=True, text=True, check=False,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stderr
+    out = result.stdout
+    for name in ("bare loop", "hexapod sim", "quadruped sim"):
+        assert sum(line.startswith(name) for line in out.splitlines()) == 3, out
+    assert "work time" in out
