@@ -35,7 +35,7 @@ def joint_groups(recording: Recording) -> dict[str, list[tuple[int, int]]]:
     leg, the same number per leg, and named by their place in the leg."""
     layout = recording.layout
     try:
-        joints = tomllib.loads(recording.description_toml).get("joints", [])
+        joints = tomllib.loads(recording.description_toml or "").get("joints", [])
         roles = {j["name"]: (j["role"], j["leg"]) for j in joints}
         groups: dict[str, list[tuple[int, int]]] = {}
         for index, name in enumerate(layout.joint_names):

@@ -104,7 +104,7 @@ class Recording:
     start_time_ns: int
     file_index: int
     layout: RecordLayout
-    description_toml: str
+    description_toml: str | None  # None: the attachment is missing (a file torn early)
     ticks: TickTable
     commands: tuple[CommandRecord, ...]
     statuses: tuple[StatusRecord, ...]
@@ -197,7 +197,7 @@ def _read(name: str, stream: Any) -> Recording:
     if meta is None:
         raise RecordingError(f"{name}: no '{METADATA_NAME}' metadata: not a gaitd recording")
     description = next((a.data.decode() for a in reader.iter_attachments()
-                        if a.name == DESCRIPTION_ATTACHMENT), "")
+                        if a.name == DESCRIPTION_ATTACHMENT), None)
     layout = RecordLayout(meta["robot_id"], tuple(json.loads(meta["joint_names"])),
                           tuple(json.loads(meta["leg_names"])))
     start_ns = int(meta["start_time_ns"])

@@ -3,8 +3,9 @@
 A crash or power loss leaves a file without its summary and footer, often cut in the
 middle of a record. :func:`recover` scans the file record by record from the start and
 rewrites everything readable into a new file with a fresh summary: schemas, channels,
-messages (inside and outside chunks), metadata and attachments. A chunk cut short or
-failing its CRC is decompressed as far as it goes, and its complete messages are kept.
+messages (inside and outside chunks), metadata and attachments. A chunk cut short by
+the tear is decompressed as far as it goes, and its complete messages are kept; a chunk
+failing its CRC is dropped whole (none of its messages can be trusted).
 This is what the official ``mcap recover`` does, without its binary (not on PyPI).
 
 :func:`recover_torn_files` does it in place for every torn file of a directory; the
@@ -68,9 +69,9 @@ def _split(data: bytes) -> Iterator[tuple[int, bytes]]:
         pos += _RECORD.size + length
 
 
-def _chunk_content(body: bytes) -> tuple[bytes, bool]:
-    """Uncompressed records of a chunk record body, and whether the chunk was intact.
-    A body cut short or corrupt yields what decompresses of it."""
+def _chunk_content(body: bytes) -> bytes | None:
+    """Uncompressed records of a whole chunk record, or None when the chunk fails its
+    size or CRC check (then no message of it can be trusted)."""
     try:
         chunk = Chunk.read(ReadDataStream(io.BytesIO(body)))
         if chunk.compression == "zstd":
@@ -78,16 +79,18 @@ def _chunk_content(body: bytes) -> tuple[bytes, bool]:
         elif chunk.compression == "":
             data = chunk.data
         else:
-            return b"", False
-        if len(data) == chunk.uncompressed_size and (
-                chunk.uncompressed_crc in (0, zlib.crc32(data))):
-            return data, True
-    except (struct.error, zstandard.ZstdError, ValueError, EOFError):
-        pass
-    return _partial_chunk(body), False
+            return None
+    except (struct.error, zstandard.ZstdError, ValueError, McapError):
+        return None
+    if len(data) != chunk.uncompressed_size or chunk.uncompressed_crc not in (
+            0, zlib.crc32(data)):
+        return None
+    return data
 
 
 def _partial_chunk(body: bytes) -> bytes:
+    """The records that decompress from a chunk record cut short by a tear: ZSTD gives
+    every complete block (128 KiB) before the cut; an uncompressed chunk gives all."""
     try:
         pos = _CHUNK_HEAD.size
         (name_length,) = struct.unpack_from("<I", body, pos)
@@ -114,7 +117,8 @@ class _Rewriter:
         self.schemas: dict[int, int] = {0: 0}
         self.channels: dict[int, tuple[int, str]] = {}
 
-    def record(self, opcode: int, body: bytes) -> None:
+    def record(self, opcode: int, body: bytes, whole: bool = True) -> None:
+        """Rewrite one record; ``whole`` False for a chunk cut short by the tear."""
         stream = ReadDataStream(io.BytesIO(body))
         if opcode == Opcode.SCHEMA:
             schema = Schema.read(stream)
@@ -137,10 +141,10 @@ class _Rewriter:
                 self.report.messages += 1
                 self.report.topics[topic] = self.report.topics.get(topic, 0) + 1
         elif opcode == Opcode.CHUNK:
-            data, intact = _chunk_content(body)
+            content = _chunk_content(body) if whole else _partial_chunk(body)
             self.report.chunks += 1
-            self.report.damaged_chunks += not intact
-            for inner in _split(data):
+            self.report.damaged_chunks += content is None or not whole
+            for inner in _split(content or b""):
                 self.record(*inner)
         elif opcode == Opcode.METADATA:
             metadata = Metadata.read(stream)
@@ -200,7 +204,7 @@ def _rewrite(src: BinaryIO, size: int, out: BinaryIO, report: RecoveryReport) ->
         if not whole and opcode != Opcode.CHUNK:
             break  # a message or metadata cut short has nothing worth keeping
         try:
-            rewriter.record(opcode, body)
+            rewriter.record(opcode, body, whole)
         except (struct.error, McapError, UnicodeDecodeError, ValueError):
             report.damaged_chunks += opcode == Opcode.CHUNK
             break
