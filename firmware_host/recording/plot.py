@@ -114,8 +114,7 @@ def plot_recording(recording: Recording, output: str | Path, *, start: float | N
 
     for ax, (role, members) in zip(axes[1:-1], groups.items(), strict=True):
         for joint, leg in members:
-            _curve(ax, ticks, thin, joint, colour=colours[leg],
-                   label=f"{legs[leg]} ({recording.layout.joint_names[joint]})")
+            _curve(ax, ticks, thin, joint, colour=colours[leg], label=legs[leg])
         ax.set_ylabel(f"{role} [rad]")
         ax.legend(loc="upper right", fontsize="small", ncols=min(len(members), 6))
 

@@ -1,0 +1,55 @@
+"""Files rotate by size and by time; every file stands alone; no tick lost or doubled."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable
+from pathlib import Path
+
+from recording_driver import SyntheticLoop
+
+from firmware_host.recording.reader import read_recording
+from firmware_host.recording.recorder import Recorder
+
+Start = Callable[..., Recorder]
+
+
+def _feed(rec: Recorder, ticks: int, rate: float) -> None:
+    assert SyntheticLoop(rec._codec.layout, "tripod", rate).run(rec, ticks) == ticks
+
+
+def _check_series(files: tuple[str, ...], ticks: int, toml: str) -> None:
+    seen: list[int] = []
+    for index, name in enumerate(files):
+        got = read_recording(name)
+        assert got.file_index == index and got.description_toml == toml  # each stands alone
+        assert got.robot_id == "hexapod" and len(got.ticks) > 0
+        seen += got.ticks.tick.tolist()
+    assert seen == list(range(ticks))
+
+
+def test_files_rotate_by_size(start_recorder: Start, tmp_path: Path,
+                              hexapod: tuple[object, str]) -> None:
+    rec = start_recorder(tmp_path / "run.mcap", rotate_bytes=60_000, chunk_size=16_384)
+    _feed(rec, 1500, 1000.0)
+    summary = rec.close()
+    assert summary.error is None and len(summary.files) >= 3
+    names = [Path(f).name for f in summary.files]
+    assert names[:3] == ["run.mcap", "run.001.mcap", "run.002.mcap"]
+    for name in summary.files[:-1]:
+        assert 60_000 <= Path(name).stat().st_size < 60_000 + 64_000  # one chunk of slack
+    _check_series(summary.files, 1500, hexapod[1])
+
+
+def test_files_rotate_by_time(start_recorder: Start, tmp_path: Path,
+                              hexapod: tuple[object, str]) -> None:
+    rec = start_recorder(tmp_path, rotate_seconds=0.4)
+    _feed(rec, 600, 500.0)  # 1.2 s
+    summary = rec.close()
+    assert summary.error is None and 2 <= len(summary.files) <= 5
+    first = Path(summary.files[0]).name
+    assert re.fullmatch(r"hexapod_\d{8}T\d{6}Z\.mcap", first), first
+    assert Path(summary.files[1]).name == first.replace(".mcap", ".001.mcap")
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        Path(f).name for f in summary.files)
+    _check_series(summary.files, 600, hexapod[1])
