@@ -48,6 +48,8 @@ ArrayLike = float | npt.ArrayLike
 _GRID_PER_UNIT = 100_000
 _MAX_ORDER = 8
 _TAYLOR_TOL = 1e-17
+_EXPONENTS = np.arange(_MAX_ORDER + 2, dtype=float)
+_INV_FACTORIAL = np.array([1.0 / math.factorial(k) for k in range(_MAX_ORDER + 2)])
 _CACHE_SIZE = 32
 _WRAP_AT = 2.0 * math.pi * 1024.0  # common 2π shift keeps phases small (L·1 = 0)
 _SETTLED = 1e-12
@@ -194,7 +196,10 @@ class GDCPG:
         for _ in range(_MAX_ORDER):
             powers.append(powers[-1] @ a_mat.T)
         self._powers = np.concatenate(powers, axis=1)
-        self._norm = float(np.abs(np.concatenate([a_mat, b_mat], axis=1)).sum(axis=0).max())
+        norm = float(np.abs(np.concatenate([a_mat, b_mat], axis=1)).sum(axis=0).max())
+        # Largest |δ| for which order K leaves a remainder ≤ (ν|δ|)^{K+1}/(K+1)! ≤ tol.
+        self._reach = [(_TAYLOR_TOL * math.factorial(k + 1)) ** (1.0 / (k + 1)) / norm
+                       for k in range(1, _MAX_ORDER)]
 
     def set_targets(self, omega: ArrayLike, R: ArrayLike, C: ArrayLike, offsets: ArrayLike,
                     duty: float = 0.5) -> None:
@@ -290,24 +295,15 @@ class GDCPG:
 
     def _taylor(self, buf: FloatArray, delta: float) -> None:
         """Advance ``buf`` = [z | ż] by a small ``delta``: z += Σ δᵏ/k!·A^{k−1}·ż."""
-        d = self.dim
-        x, order, term = self._norm * abs(delta), 1, self._norm * abs(delta)
-        while order < _MAX_ORDER:  # remainder ≤ (ν|δ|)^{K+1}/(K+1)! relative
-            term *= x / (order + 1)
-            if term <= _TAYLOR_TOL:
-                break
-            order += 1
-        width = (order + 1) * d
-        derivs = (buf[:, d:] @ self._powers[:, :width]).reshape(self.batch, order + 1, d)
-        coef = np.empty((2, order + 1))
-        term = 1.0
-        for j in range(order + 1):
-            coef[1, j] = term  # ż(t+δ) = Σ_j δ^j/j!·A^j ż
-            term *= delta / (j + 1)
-            coef[0, j] = term  # z(t+δ) − z = Σ_j δ^{j+1}/(j+1)!·A^j ż
-        both = coef @ derivs
-        buf[:, :d] += both[:, 0]
-        buf[:, d:] = both[:, 1]
+        d, reach = self.dim, abs(delta)
+        order = next((k for k, limit in enumerate(self._reach, start=1) if reach <= limit),
+                     _MAX_ORDER)
+        derivs = (buf[:, d:] @ self._powers[:, : (order + 1) * d]).reshape(
+            self.batch, order + 1, d)
+        powers = delta ** _EXPONENTS[: order + 2] * _INV_FACTORIAL[: order + 2]
+        # z(t+δ) − z = Σ_j δ^{j+1}/(j+1)!·A^j ż;   ż(t+δ) = Σ_j δ^j/j!·A^j ż.
+        buf[:, :d] += powers[1:] @ derivs
+        buf[:, d:] = powers[:-1] @ derivs
 
     def _step_beta(self, dt: float) -> None:
         m00, m01, m10, m11 = critically_damped(self._pattern_rate, dt)

@@ -26,7 +26,7 @@ import numpy.typing as npt
 
 from controllers import mapping
 from controllers.cpg import GDCPG, CPGState
-from controllers.feedback import Attitude, FeedbackGains, attitude_error, leg_signs
+from controllers.feedback import Attitude, FeedbackGains, leg_signs
 from controllers.gaits import GaitPreset
 from controllers.layout import RobotLayout
 
@@ -89,6 +89,7 @@ class LocomotionState:
     cpg: CPGState
     command: Command | None
     gait: str
+    attitude: FloatArray  # pitch, roll, yaw error in force, (batch, 3)
     feed: FloatArray
     cos_w: FloatArray
 
@@ -130,29 +131,29 @@ class Locomotion:
         self._walking = False
         self._set_targets(first, speed=1.0, amplitude=0.0)
         self._cpg.reset(phase=-self._lags(first), amplitude=0.0, offset=first.offset)
-        # Leg-signal vector X of controllers.mapping.joint_matrix, filled in place.
-        self._x = np.zeros((batch, mapping.SIGNAL_ROWS * n + 1))
+        # Leg-signal vector X of controllers.mapping.joint_matrix, filled in place, and
+        # the shape factors M = [sin w, h, h], N = [cos w·ẇ, h', h'] that multiply the
+        # amplitudes (thigh, knee, ankle) block-wise.
+        self._x = np.zeros((batch, mapping.BLOCKS * n + 4))
         self._x[:, -1] = 1.0
-        rows = self._x[:, :-1].reshape(batch, mapping.SIGNAL_ROWS, n)
-        self._x_thigh, self._x_feed = rows[:, mapping.THIGH], rows[:, mapping.FEED]
-        self._x_knee_ankle = rows[:, mapping.KNEE: mapping.ANKLE + 1]
-        self._x_thigh_rate = rows[:, mapping.THIGH_RATE]
-        self._x_knee_ankle_rate = rows[:, mapping.KNEE_RATE: mapping.ANKLE_RATE + 1]
-        self._g = mapping.joint_matrix(layout)
+        blocks = self._x[:, : mapping.BLOCKS * n].reshape(batch, mapping.BLOCKS, n)
+        self._x_pos = blocks[:, mapping.POS: mapping.POS + 3]
+        self._x_amp_rate = blocks[:, mapping.AMP_RATE: mapping.AMP_RATE + 3]
+        self._x_shape_rate = blocks[:, mapping.SHAPE_RATE: mapping.SHAPE_RATE + 3]
+        self._x_offset = blocks[:, mapping.OFFSET]
+        self._x_offset_rate = blocks[:, mapping.OFFSET_RATE]
+        self._x_feed = blocks[:, mapping.FEED]
+        self._x_att = self._x[:, mapping.BLOCKS * n: mapping.BLOCKS * n + 3]
+        self._shape, self._shape_rate = np.zeros((batch, 3, n)), np.zeros((batch, 3, n))
+        self._cos, self._low = np.ones((batch, n)), np.zeros((batch, n))
+        # Gains shared by all rows fold into the joint matrix; per-row gains (a DE
+        # population) go through the FEED block, one matmul per tick.
+        self._shared = gains is None or all(
+            np.ndim(getattr(gains, k)) == 0 for k in ("kp", "kr", "ky"))
         self._lower, self._upper = layout.joint_array("lower"), layout.joint_array("upper")
-        self._weights = self._feedback_weights(first)
-        self._feed_on = False
         self._nj = nj
-        # Scratch arrays and views for the tick, made once (the tick allocates little).
-        self._sin, self._cos = np.zeros((batch, n)), np.ones((batch, n))
-        self._low, self._tmp = np.empty((batch, n)), np.empty((batch, n))
-        self._low3 = self._low[:, None]
-        self._wave3 = np.zeros((batch, 1, n))
-        self._wave = self._wave3[:, 0]
-        self._tmp3 = np.empty((batch, 2, n))
-        cpg = self._cpg
-        self._r, self._r_rate = cpg.amplitudes[:, 0], cpg.amplitude_rates[:, 0]
-        self._ka, self._ka_rate = cpg.amplitudes[:, 1:], cpg.amplitude_rates[:, 1:]
+        self._feed_on = False
+        self._use_gains(first)
 
     # ------------------------------------------------------------------ commands
     def check_gait(self, name: str) -> None:
@@ -163,8 +164,11 @@ class Locomotion:
     def _lags(self, preset: GaitPreset) -> FloatArray:
         return np.array([preset.lag(leg) for leg in self.layout.leg_names])
 
-    def _feedback_weights(self, preset: GaitPreset) -> FloatArray:
-        return (self._gains or preset.gains).matrix(self._signs, self.batch)
+    def _use_gains(self, preset: GaitPreset) -> None:
+        """Feedback weights (batch, 3, n) of Eq. 12 and the joint matrix that uses them."""
+        self._weights = (self._gains or preset.gains).matrix(self._signs, self.batch)
+        shared = self._weights[0] if self._shared else None
+        self._g = mapping.joint_matrix(self.layout, shared)
 
     def _set_targets(self, preset: GaitPreset, speed: float, amplitude: float) -> None:
         per_s = 1.0 / preset.step_length
@@ -182,7 +186,7 @@ class Locomotion:
                 or last.amplitude != command.amplitude or last.walking != command.walking):
             amplitude = command.amplitude if command.walking else 0.0
             if preset is not self._preset:
-                self._weights = self._feedback_weights(preset)
+                self._use_gains(preset)
             self._set_targets(preset, command.speed, amplitude)
             self._preset = preset
         self._walking = command.walking
@@ -201,31 +205,32 @@ class Locomotion:
         cpg = self._cpg
         cpg.step(dt)
         w, w_rate = cpg.warped()
-        sin_w, cos_w = np.sin(w, out=self._sin), np.cos(w, out=self._cos)
-        r = self._r
-        # Thigh: c + r·sin w and its derivative ċ + ṙ·sin w + r·cos w·ẇ (Eq. 1, 4).
-        x_thigh, x_thigh_rate = self._x_thigh, self._x_thigh_rate
-        np.multiply(r, sin_w, out=x_thigh)
-        x_thigh += cpg.offset
-        tmp = np.multiply(r, cos_w, out=self._tmp)
-        tmp *= w_rate
-        np.multiply(self._r_rate, sin_w, out=x_thigh_rate)
-        x_thigh_rate += tmp
-        x_thigh_rate += cpg.offset_rate
-        # Knee, ankle: A·h, h = min(cos w, 0)² (Eq. 5, 6); ḣ = −2·min(cos w, 0)·sin w·ẇ.
-        low = np.minimum(cos_w, 0.0, out=self._low)
-        np.multiply(low, low, out=self._wave)
-        low *= sin_w
-        low *= w_rate
-        low *= -2.0
-        np.multiply(self._ka, self._wave3, out=self._x_knee_ankle)
-        np.multiply(self._ka_rate, self._wave3, out=self._x_knee_ankle_rate)
-        self._x_knee_ankle_rate += np.multiply(self._ka, self._low3, out=self._tmp3)
+        shape, shape_rate, low = self._shape, self._shape_rate, self._low
+        sin_w, cos_w = np.sin(w, out=shape[:, 0]), np.cos(w, out=self._cos)
+        # Thigh c + r·sin w (Eq. 1, 4); knee, ankle A·h with h = min(cos w, 0)² (Eq. 5, 6).
+        np.minimum(cos_w, 0.0, out=low)
+        np.multiply(low, low, out=shape[:, 1])
+        shape[:, 2] = shape[:, 1]
+        np.multiply(cpg.amplitudes, shape, out=self._x_pos)
+        self._x_offset[...] = cpg.offset
+        # Rates: Ȧ·shape + A·shape', with (sin w)' = cos w·ẇ and h' = min(cos w, 0)·sin w·ẇ
+        # (= −ḣ/2; the joint matrix holds the −2).
+        np.multiply(cos_w, w_rate, out=shape_rate[:, 0])
+        np.multiply(low, sin_w, out=shape_rate[:, 1])
+        shape_rate[:, 1] *= w_rate
+        shape_rate[:, 2] = shape_rate[:, 1]
+        np.multiply(cpg.amplitude_rates, shape, out=self._x_amp_rate)
+        np.multiply(cpg.amplitudes, shape_rate, out=self._x_shape_rate)
+        self._x_offset_rate[...] = cpg.offset_rate
         if attitude is not None:
             heading = self._command.heading if self._command is not None else 0.0
-            np.matmul(attitude_error(attitude, heading), self._weights, out=self._x_feed)
+            self._x_att[...] = (attitude.pitch, attitude.roll,  # Eq. 12 inputs
+                                math.remainder(attitude.yaw - heading, 2.0 * math.pi))
+            if not self._shared:
+                np.matmul(self._x_att[0], self._weights, out=self._x_feed)
             self._feed_on = True
         elif self._feed_on:
+            self._x_att[...] = 0.0
             self._x_feed[...] = 0.0
             self._feed_on = False
         out = self._x @ self._g
@@ -259,7 +264,8 @@ class Locomotion:
     @property
     def feed(self) -> FloatArray:
         """Vestibular feedback per leg [rad] of the last step (Eq. 12), (batch, n_legs)."""
-        return self._x_feed.copy()
+        feed: FloatArray = np.matmul(self._x_att[:, None, :], self._weights)[:, 0]
+        return feed
 
     @property
     def support(self) -> npt.NDArray[np.bool_]:
@@ -287,17 +293,17 @@ class Locomotion:
         """Joint targets [rad] of the stand pose, neutral + offsets, (n_joints,)."""
         x = np.zeros(self._x.shape[1])
         x[-1] = 1.0
-        x[mapping.THIGH * self._n: (mapping.THIGH + 1) * self._n] = self._preset.offset
+        x[mapping.OFFSET * self._n: (mapping.OFFSET + 1) * self._n] = self._preset.offset
         pose: FloatArray = np.clip((x @ self._g)[: self._nj], self._lower, self._upper)
         return pose
 
     # ------------------------------------------------------------------ replay
     def snapshot(self) -> LocomotionState:
         """Immutable state from which :meth:`restore` continues bit-exactly."""
-        feed, cos_w = self._x_feed.copy(), self._cos.copy()
-        feed.flags.writeable = cos_w.flags.writeable = False
+        att, feed, cos_w = self._x_att.copy(), self._x_feed.copy(), self._cos.copy()
+        att.flags.writeable = feed.flags.writeable = cos_w.flags.writeable = False
         return LocomotionState(self._cpg.snapshot(), self._command, self._preset.name,
-                               feed, cos_w)
+                               att, feed, cos_w)
 
     def restore(self, state: LocomotionState) -> None:
         """Return to a :meth:`snapshot` taken from a Locomotion of the same layout."""
@@ -307,7 +313,8 @@ class Locomotion:
         self._command = state.command
         self._walking = state.command.walking if state.command is not None else False
         self._preset = self._gaits[state.gait]
-        self._weights = self._feedback_weights(self._preset)
+        self._use_gains(self._preset)
+        self._x_att[...] = state.attitude
         self._x_feed[...] = state.feed
-        self._feed_on = bool(np.any(state.feed))
+        self._feed_on = bool(np.any(state.attitude))
         self._cos[...] = state.cos_w

@@ -20,9 +20,14 @@ from controllers.layout import RobotLayout
 
 FloatArray = npt.NDArray[np.float64]
 
-# Rows of the leg-signal vector the joint matrix reads, each a block of n_legs values.
-THIGH, KNEE, ANKLE, FEED, THIGH_RATE, KNEE_RATE, ANKLE_RATE = range(7)
-SIGNAL_ROWS = 7
+# Blocks of the leg-signal vector X that :func:`joint_matrix` reads (n_legs values each):
+# amplitude × shape for the position (thigh r·sin w, knee A_k·h, ankle A_a·h), the thigh
+# offset c, amplitude rate × shape (ṙ·sin w, Ȧ_k·h, Ȧ_a·h), amplitude × shape rate
+# (r·cos w·ẇ, A_k·h', A_a·h' with h' = −ḣ/2), the offset rate ċ, and the feedback angle
+# per leg; then pitch, roll, yaw error and a constant 1.
+POS, OFFSET, AMP_RATE, SHAPE_RATE, OFFSET_RATE, FEED = 0, 3, 4, 7, 10, 11
+BLOCKS = 12
+ROLES = ("thigh", "knee", "ankle")
 
 
 def thigh_knee(theta_h: FloatArray, theta_h_rate: FloatArray, A_h: FloatArray,
@@ -50,29 +55,36 @@ def half_wave(cos_w: FloatArray) -> FloatArray:
     return wave
 
 
-def joint_matrix(layout: RobotLayout) -> FloatArray:
+def joint_matrix(layout: RobotLayout, weights: FloatArray | None = None) -> FloatArray:
     """Matrix G with ``[q | q̇] = X·G`` for the leg-signal vector X (joint scaling, §4).
 
-    X holds, per block of n_legs values, the thigh, knee and ankle signals [CPG units],
-    the feedback angle feed [rad], the three signal rates [CPG units/s], then a constant
-    1. Joint j of role ρ on leg i gets q_j = neutral_j + direction_j·(scale_j·X[ρ, i]
-    + feed_i) for thigh and knee (Eq. 11, 13: the knee counter-rotates by the feedback
-    angle, positive = lift), without feed for the ankle, and q_j = neutral_j for a hip;
-    q̇_j = direction_j·scale_j·Ẋ[ρ, i]. G is (7·n_legs + 1, 2·n_joints).
+    X is laid out as the block constants above say, length 12·n_legs + 4. Joint j of
+    role ρ on leg i gets q_j = neutral_j + direction_j·(scale_j·s_ρ,i + f_i) for the thigh
+    and the knee, where f_i is the feedback angle (Eq. 11; Eq. 13: the knee counter-
+    rotates by it, positive = lift), without f for the ankle, and q_j = neutral_j for a
+    hip; q̇_j = direction_j·scale_j·ṡ_ρ,i. f_i comes from the FEED block, or, when
+    ``weights`` (3, n_legs) are given (feedback gains shared by every batch row), as
+    Σ_k weights[k, i]·X[pitch, roll, yaw][k] straight from the attitude. G is
+    (12·n_legs + 4, 2·n_joints).
     """
     n, joints = len(layout.legs), layout.joints
     nj = len(joints)
-    g = np.zeros((SIGNAL_ROWS * n + 1, 2 * nj))
-    rows = {"thigh": (THIGH, THIGH_RATE), "knee": (KNEE, KNEE_RATE),
-            "ankle": (ANKLE, ANKLE_RATE)}
+    g = np.zeros((BLOCKS * n + 4, 2 * nj))
     for j, joint in enumerate(joints):
         g[-1, j] = joint.neutral
         if joint.role == "hip":
             continue
         leg = layout.leg_index(joint.leg)
-        pos, rate = rows[joint.role]
-        g[pos * n + leg, j] = joint.direction * joint.scale
-        g[rate * n + leg, nj + j] = joint.direction * joint.scale
-        if joint.role in ("thigh", "knee"):
+        role = ROLES.index(joint.role)
+        ds = joint.direction * joint.scale
+        g[(POS + role) * n + leg, j] = ds
+        g[(AMP_RATE + role) * n + leg, nj + j] = ds
+        g[(SHAPE_RATE + role) * n + leg, nj + j] = ds if role == 0 else -2.0 * ds
+        if role == 0:
+            g[OFFSET * n + leg, j] = ds
+            g[OFFSET_RATE * n + leg, nj + j] = ds
+        if role < 2:
             g[FEED * n + leg, j] = joint.direction
+            if weights is not None:
+                g[BLOCKS * n: BLOCKS * n + 3, j] = joint.direction * weights[:, leg]
     return g

@@ -11,7 +11,7 @@ from ctrl_helpers import period_of, run
 from controllers.gaits import HEXAPOD_GAITS, gaits_for
 from controllers.layout import hexapod_layout, quadruped_layout
 from controllers.locomotion import Command
-from controllers.mapping import half_wave, joint_matrix, knee_ankle, thigh_knee
+from controllers.mapping import BLOCKS, FEED, half_wave, joint_matrix, knee_ankle, thigh_knee
 
 W = np.linspace(-math.pi / 2, 3 * math.pi / 2, 2001)
 
@@ -60,8 +60,13 @@ def test_joint_matrix_holds_hips_and_counter_rotates_the_knee() -> None:
         if joint.role == "hip":
             assert np.count_nonzero(g[:-1, j]) == 0 and np.count_nonzero(g[:, nj + j]) == 0
     fl = layout.leg_index("FL")
-    feed_row = g[3 * n + fl, :nj]
     names = layout.joint_names
-    assert feed_row[names.index("FL_thigh")] == 1.0
-    assert feed_row[names.index("FL_knee")] == -1.0  # Eq. 13: knee turns back by feed
+    thigh, knee = names.index("FL_thigh"), names.index("FL_knee")
+    feed_row = g[FEED * n + fl, :nj]
+    assert feed_row[thigh] == 1.0
+    assert feed_row[knee] == -1.0  # Eq. 13: the knee turns back by what the thigh turned
+    weights = np.arange(12.0).reshape(3, 4)  # shared gains fold into the attitude rows
+    folded = joint_matrix(layout, weights)[BLOCKS * n: BLOCKS * n + 3, :nj]
+    assert np.array_equal(folded[:, thigh], weights[:, fl])
+    assert np.array_equal(folded[:, knee], -weights[:, fl])
     assert gaits_for(layout)  # the layout has presets
