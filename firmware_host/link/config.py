@@ -12,10 +12,10 @@ The robot description's ``[zenoh]`` table (all keys optional)::
     command_rate = 50                  # commands/s accepted on average (token bucket) ...
     command_burst = 20                 # ... and at once
     [zenoh.telemetry]                  # publish rate per stream, Hz (0 = off)
-    joints = 50
-    imu = 50
-    cpg = 50
-    loop = 10
+    joints = 25
+    imu = 25
+    cpg = 25
+    loop = 5
 
 Without a config file gaitd's defaults hold: peer mode, listen on ``tcp/127.0.0.1:7447``
 only, no scouting of any kind. With a config file the file decides, except that endpoints
@@ -38,7 +38,11 @@ from firmware_host.link.errors import LinkConfigError
 from firmware_host.link.keys import DEFAULT_PREFIX, STREAMS, RobotKeys, check_prefix
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
-DEFAULT_TELEMETRY_HZ: Mapping[str, float] = {"joints": 50.0, "imu": 50.0, "cpg": 50.0, "loop": 10.0}
+DEFAULT_TELEMETRY_HZ: Mapping[str, float] = {"joints": 25.0, "imu": 25.0, "cpg": 25.0, "loop": 5.0}
+"""Enough for a live view (``gaitd watch`` redraws at 5 Hz); every tick is in the MCAP
+recording. Rates that divide each other put several streams on one tick, where their puts
+share one wake-up of Zenoh's transmit task (see :class:`~firmware_host.link.rate.PeriodGate`).
+"""
 MODES = ("peer", "client")
 WAIT_BEFORE_DROP_US = 100
 """How long a DROP put may wait for a full transmit queue (Zenoh's default is 1000 µs)."""

@@ -36,7 +36,7 @@ def _builtin(value: object) -> object:
     tolist = getattr(value, "tolist", None)
     if tolist is None:
         raise TypeError(f"{type(value).__name__} is not JSON serialisable")
-    return _finite(tolist())
+    return tolist()  # a NaN inside makes dumps raise, and encode_json retries with _finite
 
 
 def _finite(value: object) -> object:

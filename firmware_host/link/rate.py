@@ -38,13 +38,21 @@ class TokenBucket:
         return False
 
 
+EARLY_S = 0.001
+"""How early (s) an event may come and still count as on time; below a tick at ≤ 500 Hz."""
+
+
 class PeriodGate:
     """Lets an event through at most ``rate`` times per second; ``rate`` 0 means never.
 
-    Deadlines advance by whole periods from the first event so a stream published from a
+    Deadlines advance by whole periods from the first call, so a stream published from a
     250 Hz loop at 50 Hz really runs at 50 Hz (every 5th tick), not at "period + jitter";
-    an event up to a tenth of a period early counts as on time, so tick jitter does not
-    push it to the next tick.
+    an event up to :data:`EARLY_S` (or a tenth of a period) early counts as on time, so
+    tick jitter does not push it to the next tick. Streams whose periods are multiples of
+    each other thus fall on the same ticks, which
+    is cheaper than spreading them: on the 2-vCPU development VM the first put after an
+    idle period costs ~30 µs of CPU (waking Zenoh's transmit task), a put right after
+    another ~1 µs.
     """
 
     def __init__(self, rate: float) -> None:
@@ -52,19 +60,24 @@ class PeriodGate:
             raise ValueError(f"rate must be a finite number of Hz ≥ 0, got {rate}")
         self.rate = rate
         self._period = 1.0 / rate if rate > 0 else math.inf
-        self._early = 0.1 * self._period
+        self._early = min(EARLY_S, 0.1 * self._period)
         self._next: float | None = None
 
     def due(self, now: float) -> bool:
         """Whether an event at ``now`` (s) would pass; does not consume it."""
-        return self.rate > 0 and (self._next is None or now >= self._next - self._early)
+        if self.rate <= 0:
+            return False
+        if self._next is None:
+            self._next = now
+        return now >= self._next - self._early
 
     def take(self, now: float) -> bool:
         """Let the event at ``now`` (s) pass if due, and schedule the next one."""
         if not self.due(now):
             return False
-        if self._next is None or now - self._next >= self._period:
-            self._next = now + self._period  # first event, or after a gap: restart the grid
+        assert self._next is not None
+        if now - self._next >= self._period:
+            self._next = now + self._period  # after a gap: restart the grid, no burst
         else:
             self._next += self._period
         return True

@@ -24,6 +24,7 @@ does not answer by the next poll is refused for it ("internal error ...").
 
 from __future__ import annotations
 
+import copy
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -121,7 +122,7 @@ class RobotLink:
         self._lease = CommandLease()
         self._gates = {s: PeriodGate(config.telemetry_hz.get(s, 0.0)) for s in STREAMS}
         self._pending: list[Command] = []
-        self._last_status: bytes | None = None
+        self._last_status: Mapping[str, Any] | None = None
         self._next_status = 0.0
         self._closed = False
 
@@ -265,13 +266,16 @@ class RobotLink:
         return self._put(publisher, encode_json(payload))
 
     def status(self, state: Mapping[str, Any], now: float) -> bool:
-        """Publish ``state`` on ``status`` when it changed, and at least every second."""
-        data = encode_json(state)
-        if data == self._last_status and now < self._next_status:
+        """Publish ``state`` on ``status`` when it changed, and at least every second.
+
+        Meant for the slow state (mode, gait, the command in force, faults): a field that
+        changes every tick (the tick number) would publish it every tick.
+        """
+        if now < self._next_status and state == self._last_status:
             return False
-        self._last_status = data
+        self._last_status = copy.deepcopy(dict(state))  # the caller may mutate in place
         self._next_status = now + STATUS_PERIOD_S
-        return self._put(self._status_pub, data)
+        return self._put(self._status_pub, encode_json(state))
 
     def log(self, level: str, message: str) -> None:
         """Publish a log event; ``level`` is one of :data:`LOG_LEVELS`."""

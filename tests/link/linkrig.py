@@ -143,7 +143,7 @@ class TestRobot:
                 "p50": round(lateness[len(lateness) // 2] * 1e6),
                 "max": round(lateness[-1] * 1e6)}, "overruns": 0}, now)
         with self._lock:
-            status = {"tick": self.tick, "mode": self.state["mode"], "gait": self.state["gait"],
+            status = {"mode": self.state["mode"], "gait": self.state["gait"],
                       "command": {k: self.state[k] for k in ("speed", "amplitude", "heading")},
                       "faults": []}
         link.status(status, now)

@@ -33,6 +33,18 @@ def test_period_gate_restarts_its_grid_after_a_gap_and_zero_means_off() -> None:
         PeriodGate(-1.0)
 
 
+def test_streams_of_one_rate_share_their_ticks(bare: Callable[..., BareLink]) -> None:
+    rig = bare()
+    ticks: dict[str, list[int]] = {s: [] for s in ("joints", "imu", "cpg", "loop")}
+    for k in range(50):
+        for stream, passed in ticks.items():
+            if rig.link.publish(stream, {"tick": k}, now=k / 250):
+                passed.append(k)
+    every_fifth = list(range(0, 50, 5))
+    assert ticks == {"joints": every_fifth, "imu": every_fifth, "cpg": every_fifth,
+                     "loop": [0, 25]}
+
+
 def test_token_bucket_allows_the_burst_then_the_rate() -> None:
     bucket = TokenBucket(rate=10.0, burst=3)
     assert [bucket.take(0.0) for _ in range(4)] == [True, True, True, False]
