@@ -20,7 +20,7 @@ process is the operator: it subscribes to everything and sends commands.
 - **loop lateness** (wake − deadline) in the same runs, telemetry on vs. off.
 
     python benchmarks/bench_link.py           # 400 commands per rate, 8 s publish runs
-    python benchmarks/bench_link.py --quick   # 30 commands, 1.5 s runs
+    python benchmarks/bench_link.py --quick   # 20 commands, 1 s runs
 """
 
 from __future__ import annotations
@@ -190,9 +190,9 @@ def pct(values: Sequence[float], q: float) -> float:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="30 commands, 1.5 s runs (tests)")
+    parser.add_argument("--quick", action="store_true", help="20 commands, 1 s runs (tests)")
     args = parser.parse_args(argv)
-    count, seconds = (30, 1.5) if args.quick else (400, 8.0)
+    count, seconds = (20, 1.0) if args.quick else (400, 8.0)
 
     rows = []
     for rate in (LOOP_HZ, 2000.0):
