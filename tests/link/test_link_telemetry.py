@@ -34,7 +34,7 @@ def test_period_gate_restarts_its_grid_after_a_gap_and_zero_means_off() -> None:
 
 
 def test_streams_of_one_rate_share_their_ticks(bare: Callable[..., BareLink]) -> None:
-    rig = bare()
+    rig = bare(telemetry={"joints": 50, "imu": 50, "cpg": 50, "loop": 10})
     ticks: dict[str, list[int]] = {s: [] for s in ("joints", "imu", "cpg", "loop")}
     for k in range(50):
         for stream, passed in ticks.items():
