@@ -35,22 +35,11 @@ import numpy as np
 import numpy.typing as npt
 
 from controllers import duty
-from controllers.exact import critically_damped, discretize
+from controllers.exact import Stepper, critically_damped
 
 FloatArray = npt.NDArray[np.float64]
 ArrayLike = float | npt.ArrayLike
 
-# dt on this grid (1e-5 time units) use a cached propagator directly; any other dt uses
-# the propagator of the nearest grid point and a Taylor series of e^{Aδ} over the
-# remainder |δ| ≤ 5e-6, truncated where its remainder bound falls below 1e-17. The result
-# depends on dt alone (bit-exact replay) and jittered tick lengths from a real clock do
-# not each need a matrix exponential.
-_GRID_PER_UNIT = 100_000
-_MAX_ORDER = 8
-_TAYLOR_TOL = 1e-17
-_EXPONENTS = np.arange(_MAX_ORDER + 2, dtype=float)
-_INV_FACTORIAL = np.array([1.0 / math.factorial(k) for k in range(_MAX_ORDER + 2)])
-_CACHE_SIZE = 32
 _WRAP_AT = 2.0 * math.pi * 1024.0  # common 2π shift keeps phases small (L·1 = 0)
 _SETTLED = 1e-12
 
@@ -152,7 +141,6 @@ class GDCPG:
             raise ValueError(f"pattern_rate must be finite and > 0, got {pattern_rate!r}")
         self._mu, self._a, self._pattern_rate = mu, a, float(rate)
         self._build_system()
-        self._props: dict[int, FloatArray] = {}
         self._refresh_rate()
 
     def _build_system(self) -> None:
@@ -189,17 +177,7 @@ class GDCPG:
         for i in range(n):
             filt(self._sl_om.start + i, self._sl_omd.start + i, self._in_omega.start + i,
                  self._pattern_rate)
-        self._a_mat, self._b_mat = a_mat, b_mat
-        # Powers of A for the Taylor remainder: ż·(Aᵀ)^j, j = 0 … _MAX_ORDER, and the
-        # 1-norm of the augmented [[A, B], [0, 0]] that bounds the series' remainder.
-        powers = [np.eye(d)]
-        for _ in range(_MAX_ORDER):
-            powers.append(powers[-1] @ a_mat.T)
-        self._powers = np.concatenate(powers, axis=1)
-        norm = float(np.abs(np.concatenate([a_mat, b_mat], axis=1)).sum(axis=0).max())
-        # Largest |δ| for which order K leaves a remainder ≤ (ν|δ|)^{K+1}/(K+1)! ≤ tol.
-        self._reach = [(_TAYLOR_TOL * math.factorial(k + 1)) ** (1.0 / (k + 1)) / norm
-                       for k in range(1, _MAX_ORDER)]
+        self._stepper = Stepper(a_mat, b_mat)
 
     def set_targets(self, omega: ArrayLike, R: ArrayLike, C: ArrayLike, offsets: ArrayLike,
                     duty: float = 0.5) -> None:
@@ -264,46 +242,13 @@ class GDCPG:
         """Advance every network by ``dt`` (time units, ≥ 0) exactly."""
         if not (isinstance(dt, int | float) and math.isfinite(dt) and dt >= 0.0):
             raise ValueError(f"dt must be a finite number ≥ 0, got {dt!r}")
-        grid = round(dt * _GRID_PER_UNIT)
-        base = grid / _GRID_PER_UNIT
-        prop = self._props.get(grid)
-        if prop is None:
-            prop = self._propagator(base, grid)
         nxt = self._scratch
-        np.matmul(self._uz, prop, out=nxt)
-        remainder = dt - base
-        if remainder != 0.0:
-            self._taylor(nxt, remainder)
+        self._stepper.advance(self._uz, nxt, dt)
         if abs(nxt[0, 0]) > _WRAP_AT:
             nxt[:, : self.n] -= (2.0 * math.pi) * np.floor(nxt[:, :1] / (2.0 * math.pi))
         self._zz[...] = nxt
         if self._beta_rate != 0.0 or self._beta != self._beta_target:
             self._step_beta(dt)
-
-    def _propagator(self, base: float, grid: int) -> FloatArray:
-        """[u | z] → [z(t+dt) | ż(t+dt)] for dt = ``base``, as one matrix."""
-        e, f = discretize(self._a_mat, self._b_mat, base)
-        a_mat = self._a_mat
-        prop = np.concatenate([
-            np.concatenate([f.T, (a_mat @ f + self._b_mat).T], axis=1),
-            np.concatenate([e.T, (a_mat @ e).T], axis=1),
-        ])
-        if len(self._props) >= _CACHE_SIZE:
-            self._props.pop(next(iter(self._props)))
-        self._props[grid] = prop
-        return prop
-
-    def _taylor(self, buf: FloatArray, delta: float) -> None:
-        """Advance ``buf`` = [z | ż] by a small ``delta``: z += Σ δᵏ/k!·A^{k−1}·ż."""
-        d, reach = self.dim, abs(delta)
-        order = next((k for k, limit in enumerate(self._reach, start=1) if reach <= limit),
-                     _MAX_ORDER)
-        derivs = (buf[:, d:] @ self._powers[:, : (order + 1) * d]).reshape(
-            self.batch, order + 1, d)
-        powers = delta ** _EXPONENTS[: order + 2] * _INV_FACTORIAL[: order + 2]
-        # z(t+δ) − z = Σ_j δ^{j+1}/(j+1)!·A^j ż;   ż(t+δ) = Σ_j δ^j/j!·A^j ż.
-        buf[:, :d] += powers[1:] @ derivs
-        buf[:, d:] = powers[:-1] @ derivs
 
     def _step_beta(self, dt: float) -> None:
         m00, m01, m10, m11 = critically_damped(self._pattern_rate, dt)
@@ -315,7 +260,7 @@ class GDCPG:
 
     def _refresh_rate(self) -> None:
         """Recompute ż for the current z (after a reset, restore or target change)."""
-        self._zrate[...] = self._z @ self._a_mat.T + self._inputs @ self._b_mat.T
+        self._zrate[...] = self._stepper.derivative(self._inputs, self._z)
 
     # ------------------------------------------------------------------ state
     def _make_views(self) -> None:

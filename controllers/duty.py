@@ -80,9 +80,3 @@ class DutyWarp:
         if beta_rate != 0.0:
             w_rate += np.interp(psi, self._knots, self._dbeta) * beta_rate
         return w, w_rate
-
-
-def support(warped: FloatArray) -> npt.NDArray[np.bool_]:
-    """True where a leg is in support: the thigh signal rises, cos w > 0 (§3.3)."""
-    mask: npt.NDArray[np.bool_] = np.cos(warped) > 0.0
-    return mask

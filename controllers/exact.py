@@ -5,6 +5,13 @@ Between parameter changes the whole GD-CPG network (Eq. 1–3) is such a system 
 ``[[E, F], [0, I]] = exp([[A, B], [0, 0]]·dt)``. The matrix exponential is the
 scaling-and-squaring Padé(13) method of Higham (SIAM J. Matrix Anal. Appl. 26, 2005),
 written here in numpy because ``controllers/`` imports numpy only.
+
+:class:`Stepper` caches one propagator per tick length. A real clock hands the service a
+different dt every tick, so dt on a grid of 1e-5 time units uses its cached propagator
+directly, and any other dt the propagator of the nearest grid point followed by the
+Taylor series of e^{Aδ} over the remainder |δ| ≤ 5e-6, cut where its remainder bound
+(ν|δ|)^{K+1}/(K+1)! (ν the 1-norm of [A, B]) falls below 1e-17. The result depends on dt
+alone, never on what is cached, so a replay of the same dt sequence is bit-exact.
 """
 
 from __future__ import annotations
@@ -24,6 +31,13 @@ _PADE13 = (
     40840800.0, 960960.0, 16380.0, 182.0, 1.0,
 )
 _THETA13 = 5.371920351148152
+
+GRID_PER_UNIT = 100_000
+_MAX_ORDER = 8
+_TAYLOR_TOL = 1e-17
+_EXPONENTS = np.arange(_MAX_ORDER + 2, dtype=float)
+_INV_FACTORIAL = np.array([1.0 / math.factorial(k) for k in range(_MAX_ORDER + 2)])
+_CACHE_SIZE = 32
 
 
 def expm(matrix: FloatArray) -> FloatArray:
@@ -78,3 +92,66 @@ def critically_damped(rate: float, dt: float) -> tuple[float, float, float, floa
         -decay * lam * lam * dt,
         decay * (1.0 - lam * dt),
     )
+
+
+class Stepper:
+    """Steps ż = a·z + b·u exactly; the caller keeps ``[u | z]`` and receives ``[z | ż]``.
+
+    ``a`` is (d, d), ``b`` is (d, m). :meth:`advance` maps a (batch, m + d) array
+    ``[u | z(t)]`` to ``out`` = (batch, 2d) ``[z(t+dt) | ż(t+dt)]`` in one matrix product
+    (plus the Taylor remainder for off-grid dt, module docstring).
+    """
+
+    def __init__(self, a: FloatArray, b: FloatArray) -> None:
+        self._a, self._b = a, b
+        d = a.shape[0]
+        self._d = d
+        self._props: dict[int, FloatArray] = {}
+        powers = [np.eye(d)]  # ż·(Aᵀ)^j, j = 0 … _MAX_ORDER, side by side
+        for _ in range(_MAX_ORDER):
+            powers.append(powers[-1] @ a.T)
+        self._powers = np.concatenate(powers, axis=1)
+        norm = float(np.abs(np.concatenate([a, b], axis=1)).sum(axis=0).max())
+        # Largest |δ| for which order K leaves a remainder bound ≤ the tolerance.
+        self._reach = [(_TAYLOR_TOL * math.factorial(k + 1)) ** (1.0 / (k + 1))
+                       / max(norm, 1e-300) for k in range(1, _MAX_ORDER)]
+
+    def derivative(self, u: FloatArray, z: FloatArray) -> FloatArray:
+        """ż = a·z + b·u for (batch, d) ``z`` and (batch, m) ``u``."""
+        rate: FloatArray = z @ self._a.T + u @ self._b.T
+        return rate
+
+    def advance(self, uz: FloatArray, out: FloatArray, dt: float) -> None:
+        """``out`` ← [z(t+dt) | ż(t+dt)] from ``uz`` = [u | z(t)]; dt ≥ 0 finite."""
+        grid = round(dt * GRID_PER_UNIT)
+        base = grid / GRID_PER_UNIT
+        prop = self._props.get(grid)
+        if prop is None:
+            prop = self._propagator(base, grid)
+        np.matmul(uz, prop, out=out)
+        if dt != base:
+            self._taylor(out, dt - base)
+
+    def _propagator(self, base: float, grid: int) -> FloatArray:
+        """[u | z] → [z(t+dt) | ż(t+dt)] for dt = ``base``, as one matrix."""
+        e, f = discretize(self._a, self._b, base)
+        prop = np.concatenate([
+            np.concatenate([f.T, (self._a @ f + self._b).T], axis=1),
+            np.concatenate([e.T, (self._a @ e).T], axis=1),
+        ])
+        if len(self._props) >= _CACHE_SIZE:
+            self._props.pop(next(iter(self._props)))
+        self._props[grid] = prop
+        return prop
+
+    def _taylor(self, buf: FloatArray, delta: float) -> None:
+        """Advance ``buf`` = [z | ż] by a small ``delta``: z += Σ δᵏ/k!·A^{k−1}·ż."""
+        d, reach = self._d, abs(delta)
+        order = next((k for k, limit in enumerate(self._reach, start=1) if reach <= limit),
+                     _MAX_ORDER)
+        derivs = (buf[:, d:] @ self._powers[:, : (order + 1) * d]).reshape(
+            buf.shape[0], order + 1, d)
+        powers = delta ** _EXPONENTS[: order + 2] * _INV_FACTORIAL[: order + 2]
+        # z(t+δ) − z = Σ_j δ^{j+1}/(j+1)!·A^j ż;   ż(t+δ) = Σ_j δ^j/j!·A^j ż.
+        buf[:, :d] += powers[1:] @ derivs
+        buf[:, d:] = powers[:-1] @ derivs

@@ -84,9 +84,3 @@ def leg_signs(legs: tuple[LegSpec, ...]) -> FloatArray:
         [roll[leg.side] for leg in legs],
         [-roll[leg.side] for leg in legs],
     ])
-
-
-def attitude_error(attitude: Attitude, heading: float) -> FloatArray:
-    """(pitch, roll, yaw − heading wrapped to (−π, π]) [rad], the input of Eq. 12."""
-    return np.array([attitude.pitch, attitude.roll,
-                     math.remainder(attitude.yaw - heading, 2.0 * math.pi)])

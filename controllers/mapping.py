@@ -8,7 +8,7 @@ DESIGN §3) and k₀ = A_k/A_h, reduces to a half-wave of the warped phase:
 and 0 in support. Swing (θ̇_h ≤ 0) is cos w ≤ 0, so θ_k = A_k·min(cos w, 0)²: A_k at
 mid-swing (w = π), 0 with zero slope at lift-off and touchdown, continuous. Eq. 6 is
 θ_a = (A_a/A_k)·θ_k = A_a·min(cos w, 0)². :func:`thigh_knee` and :func:`knee_ankle` are
-the equations as printed; the pipeline uses :func:`half_wave`, which equals them.
+the equations as printed; the locomotion pipeline computes the equal half-wave form.
 """
 
 from __future__ import annotations
@@ -46,13 +46,6 @@ def knee_ankle(theta_k: FloatArray, A_k: FloatArray, A_a: FloatArray) -> FloatAr
     """Eq. 6: ankle signal θ_a = (A_a / A_k)·θ_k."""
     ankle: FloatArray = (A_a / A_k) * theta_k
     return ankle
-
-
-def half_wave(cos_w: FloatArray) -> FloatArray:
-    """min(cos w, 0)²: Eq. 5 per unit knee amplitude (module docstring)."""
-    low = np.minimum(cos_w, 0.0)
-    wave: FloatArray = low * low
-    return wave
 
 
 def joint_matrix(layout: RobotLayout, weights: FloatArray | None = None) -> FloatArray:

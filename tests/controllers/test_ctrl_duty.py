@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from ctrl_helpers import period_of, run
 
-from controllers.duty import DutyWarp, bi_gd_cpg, support
+from controllers.duty import DutyWarp, bi_gd_cpg
 from controllers.gaits import HEXAPOD_GAITS, QUADRUPED_GAITS, gaits_for
 from controllers.layout import hexapod_layout, quadruped_layout
 from controllers.locomotion import Command
@@ -46,7 +46,7 @@ def test_warp_is_continuous_monotonic_and_fixes_touchdown_and_liftoff(beta: floa
     # Fraction of the cycle spent in support (rising half, cos w > 0) is β.
     cycle = np.linspace(0.0, 2 * math.pi, 100_000, endpoint=False).reshape(1, -1)
     cw, _ = warp(cycle, np.ones_like(cycle), beta, 0.0)
-    assert support(cw).mean() == pytest.approx(beta, abs=1e-4)
+    assert (np.cos(cw) > 0.0).mean() == pytest.approx(beta, abs=1e-4)
 
 
 @pytest.mark.parametrize("beta", [0.3, 2 / 3, 5 / 6])

@@ -7,7 +7,7 @@ import pytest
 import scipy.linalg
 from scipy.integrate import solve_ivp
 
-from controllers.exact import critically_damped, discretize, expm
+from controllers.exact import Stepper, critically_damped, discretize, expm
 
 
 @pytest.mark.parametrize("scale", [1e-3, 0.1, 1.0, 10.0, 60.0])
@@ -46,3 +46,33 @@ def test_discretize_with_input_matches_an_ode_solver() -> None:
     sol = solve_ivp(lambda _t, z: a @ z + b @ u, (0.0, dt), z0, method="DOP853",
                     rtol=1e-12, atol=1e-13)
     assert np.abs(e @ z0 + f @ u - sol.y[:, -1]).max() < 1e-10
+
+
+def _system() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(11)
+    a = rng.normal(size=(6, 6)) * 5.0 - 20.0 * np.eye(6)
+    b = rng.normal(size=(6, 2)) * 10.0
+    uz = np.concatenate([rng.normal(size=2), rng.normal(size=6)]).reshape(1, -1)
+    return a, b, uz
+
+
+@pytest.mark.parametrize("dt", [0.02, 0.0200037, 0.0199999999, 3e-6, 0.3])
+def test_stepper_matches_the_exponential_for_any_dt(dt: float) -> None:
+    a, b, uz = _system()
+    out = np.empty((1, 12))
+    Stepper(a, b).advance(uz, out, dt)
+    e, f = discretize(a, b, dt)
+    z = e @ uz[0, 2:] + f @ uz[0, :2]
+    assert np.abs(out[0, :6] - z).max() < 1e-12
+    assert np.abs(out[0, 6:] - (a @ z + b @ uz[0, :2])).max() < 1e-11
+
+
+def test_stepper_result_does_not_depend_on_its_cache() -> None:
+    a, b, uz = _system()
+    warm, cold = Stepper(a, b), np.empty((1, 12))
+    scratch = np.empty((1, 12))
+    for dt in (0.0201, 0.02, 0.0199, 0.02002):
+        warm.advance(uz, scratch, dt)
+    warm.advance(uz, scratch, 0.0200037)
+    Stepper(a, b).advance(uz, cold, 0.0200037)
+    assert np.array_equal(scratch, cold)

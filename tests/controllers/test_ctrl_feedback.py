@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers.feedback import Attitude, FeedbackGains, attitude_error, leg_signs
+from controllers.feedback import Attitude, FeedbackGains, leg_signs
 from controllers.gaits import QUADRUPED_GAITS, gaits_for
 from controllers.layout import hexapod_layout, quadruped_layout
 from controllers.locomotion import Command, Locomotion
@@ -64,8 +64,8 @@ def test_yaw_is_measured_against_the_heading() -> None:
     drifted_left = _standing_delta(Attitude(0.0, 0.0, 0.3), heading=0.0)
     assert drifted_left["FL_thigh"] == pytest.approx(-ky * 0.3)
     assert drifted_left["FR_thigh"] == pytest.approx(ky * 0.3)
-    err = attitude_error(Attitude(0.0, 0.0, math.pi - 0.1), heading=-math.pi + 0.1)
-    assert err[2] == pytest.approx(-0.2)  # wrapped the short way round
+    across = _standing_delta(Attitude(0.0, 0.0, math.pi - 0.1), heading=-math.pi + 0.1)
+    assert across["FL_thigh"] == pytest.approx(-ky * -0.2)  # error wrapped the short way
 
 
 def test_no_attitude_means_no_feedback() -> None:

@@ -11,9 +11,15 @@ from ctrl_helpers import period_of, run
 from controllers.gaits import HEXAPOD_GAITS, gaits_for
 from controllers.layout import hexapod_layout, quadruped_layout
 from controllers.locomotion import Command
-from controllers.mapping import BLOCKS, FEED, half_wave, joint_matrix, knee_ankle, thigh_knee
+from controllers.mapping import BLOCKS, FEED, joint_matrix, knee_ankle, thigh_knee
 
 W = np.linspace(-math.pi / 2, 3 * math.pi / 2, 2001)
+
+
+def half_wave(cos_w: np.ndarray) -> np.ndarray:
+    """min(cos w, 0)², the form the pipeline computes (controllers.mapping docstring)."""
+    low = np.minimum(cos_w, 0.0)
+    return low * low
 
 
 @pytest.mark.parametrize("A_h, A_k", [(0.275, 0.25), (1.0, 2.0), (0.1, 0.1)])
