@@ -42,7 +42,7 @@ _READ_SIZE = 1 << 16
 POLL_INTERVAL_S = 0.01
 
 
-class _Feed:
+class FrameWriter:
     """Turns frames into messages on a :class:`McapSink` and counts what it took."""
 
     def __init__(self, sink: McapSink, config: SinkConfig) -> None:
@@ -113,7 +113,7 @@ class _Termination:
         cls.requested = True
 
 
-def _pump(fd: int, feed: _Feed) -> None:
+def _pump(fd: int, feed: FrameWriter) -> None:
     """Read frames until end of file, END or SIGTERM, keeping chunks flushed on time.
 
     The pipe is polled every :data:`POLL_INTERVAL_S` rather than waited on: a reader
@@ -151,11 +151,11 @@ def run(reader: Connection, report: Connection, config: SinkConfig) -> None:
     result: dict[str, Any] = {"error": None, "recorded": 0, "ticks": 0, "files": [],
                               "counts": {}}
     sink: McapSink | None = None
-    feed: _Feed | None = None
+    feed: FrameWriter | None = None
     try:
         sink = McapSink(config)
         report.send({"ready": sink.files[0]})
-        feed = _Feed(sink, config)
+        feed = FrameWriter(sink, config)
         feed.log("info", f"recording robot {config.layout.robot_id} with gaitd "
                  f"{config.software_version}")
         _pump(reader.fileno(), feed)
