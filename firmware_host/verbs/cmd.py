@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from typing import Any
 
 from firmware_host.link.cliargs import (
@@ -40,6 +41,9 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     parser.add_argument("verb", metavar="VERB", help="command verb, e.g. gait, speed, stop")
     parser.add_argument("args", metavar="ARGS", nargs="*", help="key=value arguments")
     parser.add_argument("--json", metavar="OBJECT", help="arguments as one JSON object")
+    parser.add_argument("--hold", action="store_true",
+                        help="with 'walk lease=S': keep renewing the lease until Ctrl-C, then "
+                             "send stop; if this process dies the robot stops by itself")
     add_operator_arguments(parser, timeout=2.0)
     parser.set_defaults(func=run)
 
@@ -84,31 +88,60 @@ def run(args: argparse.Namespace) -> int:
     try:
         check_segment(args.verb, "verb")
         payload = build_arguments(args.verb, args.args, args.json)
+        if args.hold and not (args.verb == "walk" and "lease" in payload):
+            raise ValueError("--hold needs a walk with a lease, e.g. 'walk lease=1 --hold'")
     except ValueError as err:
         print(f"gaitd cmd: {err}", file=sys.stderr)
         return EXIT_USAGE
     try:
         with OperatorLink.open(operator_config(args)) as op:
             robot = choose_robot(op, args.robot, args.timeout)
-            try:
-                reply = op.command(robot, args.verb, payload, args.timeout)
-            except CommandTimeoutError:
-                alive = op.alive(min(args.timeout, 1.0))
-                if robot in alive:
-                    raise
-                others = ", ".join(alive) or "none"
-                raise CommandTimeoutError(
-                    f"robot {robot!r} is not alive on the network (alive: {others})"
-                ) from None
+            code = _send(op, robot, args.verb, payload, args.timeout)
+            if code == 0 and args.hold:
+                code = _hold(op, robot, float(payload["lease"]), args.timeout)
+            return code
     except LinkError as err:
         print(f"gaitd cmd: {err}", file=sys.stderr)
         return exit_code(err)
-    print(json.dumps(reply.body))
+
+
+def _send(op: OperatorLink, robot: str, verb: str, payload: dict[str, Any],
+          timeout: float) -> int:
+    """Send one command, print the reply; the exit code."""
+    try:
+        reply = op.command(robot, verb, payload, timeout)
+    except CommandTimeoutError:
+        alive = op.alive(min(timeout, 1.0))
+        if robot in alive:
+            raise
+        others = ", ".join(alive) or "none"
+        raise CommandTimeoutError(
+            f"robot {robot!r} is not alive on the network (alive: {others})"
+        ) from None
+    print(json.dumps(reply.body), flush=True)
     if reply.answers > 1:
         print(f"gaitd cmd: warning: {reply.answers} robots answered as {robot!r}; "
               "robot ids must be unique", file=sys.stderr)
     if not reply.ok:
-        print(f"gaitd cmd: {robot} refused {args.verb!r}: {reply.error}", file=sys.stderr)
+        print(f"gaitd cmd: {robot} refused {verb!r}: {reply.error}", file=sys.stderr)
         return EXIT_REFUSED
     return 0
 
+
+def _hold(op: OperatorLink, robot: str, lease: float, timeout: float) -> int:
+    """Renew the walking lease (s) three times per lease until Ctrl-C, then send stop.
+
+    If this process dies or loses the network instead, the renewals stop and the robot
+    stops and stands by itself when the lease runs out (issue 6, "Dead-man").
+    """
+    print(f"gaitd cmd: holding {robot}'s walking lease ({lease:g} s); Ctrl-C stops it",
+          file=sys.stderr, flush=True)
+    try:
+        while True:
+            time.sleep(lease / 3)
+            reply = op.command(robot, "renew", {}, min(timeout, lease / 3))
+            if not reply.ok:
+                print(f"gaitd cmd: {robot} refused the renewal: {reply.error}", file=sys.stderr)
+                return EXIT_REFUSED
+    except KeyboardInterrupt:
+        return _send(op, robot, "stop", {}, timeout)

@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import json
+import signal
+import subprocess
+import sys
 import time
 
 import pytest
 from linkrig import TestRobot
 
+from firmware_host.cli import main
 from firmware_host.link import OperatorLink
 from firmware_host.link.lease import CommandLease
 
@@ -68,3 +73,48 @@ def test_refused_commands_do_not_renew_the_lease(
         time.sleep(0.05)
     assert robot.snapshot()["state"]["mode"] == "stand"
     assert robot.lease_expiries == 1
+
+
+def hold(robot: TestRobot, lease: float) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [sys.executable, "-m", "firmware_host.cli", "cmd", "walk", f"lease={lease}", "--hold",
+         "--connect", robot.endpoint],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+
+
+def test_cmd_hold_renews_until_ctrl_c_then_stops(robot: TestRobot) -> None:
+    process = hold(robot, 0.5)
+    try:
+        assert wait_for(lambda: robot.snapshot()["state"]["mode"] == "walk", timeout=20)
+        renewals = robot.link.counters.commands
+        time.sleep(1.5)  # three leases
+        assert robot.snapshot()["state"]["mode"] == "walk"
+        assert robot.link.counters.commands >= renewals + 5
+        process.send_signal(signal.SIGINT)
+        out, err = process.communicate(timeout=10)
+    finally:
+        process.kill()
+        process.wait()
+    assert process.returncode == 0, err
+    assert json.loads(out.splitlines()[-1])["state"]["mode"] == "stand"
+    assert robot.lease_expiries == 0
+
+
+def test_robot_stands_when_the_holding_operator_dies(robot: TestRobot) -> None:
+    process = hold(robot, 0.5)
+    try:
+        assert wait_for(lambda: robot.snapshot()["state"]["mode"] == "walk", timeout=20)
+        time.sleep(0.6)
+        process.kill()  # no stop is sent: only the lease can stop the robot
+        process.wait()
+        assert wait_for(lambda: robot.snapshot()["state"]["mode"] == "stand", timeout=2)
+        assert robot.lease_expiries == 1
+    finally:
+        process.kill()
+        process.communicate()
+
+
+def test_hold_needs_a_walk_with_a_lease(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["cmd", "walk", "--hold"]) == 2
+    assert "--hold needs a walk with a lease" in capsys.readouterr().err
