@@ -193,10 +193,17 @@ class Locomotion:
         self._command = command
 
     # ------------------------------------------------------------------ the tick
-    def step(self, dt: float, command: Command, attitude: Attitude | None) -> JointTargets:
-        """Advance by ``dt`` [s] under ``command``; ``attitude`` None turns feedback off."""
+    def step(self, dt: float, command: Command,
+             attitude: Attitude | FloatArray | None) -> JointTargets:
+        """Advance by ``dt`` [s] under ``command``; ``attitude`` None turns feedback off.
+
+        ``attitude`` is one :class:`Attitude` for every row, or a (batch, 3) array of
+        roll, pitch, yaw [rad], one row each (a population, each in its own simulation).
+        """
         if not (isinstance(dt, int | float) and math.isfinite(dt) and dt >= 0.0):
             raise ValueError(f"dt must be a finite number ≥ 0 [s], got {dt!r}")
+        rows = None if attitude is None or isinstance(attitude, Attitude) \
+            else self._attitude_rows(attitude)
         last = self._command
         if command is not last:
             if not isinstance(command, Command):
@@ -222,12 +229,21 @@ class Locomotion:
         np.multiply(cpg.amplitude_rates, shape, out=self._x_amp_rate)
         np.multiply(cpg.amplitudes, shape_rate, out=self._x_shape_rate)
         self._x_offset_rate[...] = cpg.offset_rate
-        if attitude is not None:
-            heading = self._command.heading if self._command is not None else 0.0
+        heading = self._command.heading if self._command is not None else 0.0
+        if isinstance(attitude, Attitude):
             self._x_att[...] = (attitude.pitch, attitude.roll,  # Eq. 12 inputs
                                 math.remainder(attitude.yaw - heading, 2.0 * math.pi))
+        elif rows is not None:
+            self._x_att[:, 0], self._x_att[:, 1] = rows[:, 1], rows[:, 0]
+            yaw = rows[:, 2] - heading
+            self._x_att[:, 2] = yaw - 2.0 * math.pi * np.round(yaw / (2.0 * math.pi))
+        if attitude is not None:
             if not self._shared:
-                np.matmul(self._x_att[0], self._weights, out=self._x_feed)
+                if rows is None:
+                    np.matmul(self._x_att[0], self._weights, out=self._x_feed)
+                else:
+                    np.matmul(self._x_att[:, None, :], self._weights,
+                              out=self._x_feed[:, None, :])
             self._feed_on = True
         elif self._feed_on:
             self._x_att[...] = 0.0
@@ -239,6 +255,17 @@ class Locomotion:
         np.minimum(position, self._upper, out=position)
         velocity *= position == raw  # no feed-forward into a limit
         return JointTargets(position, velocity)
+
+    def _attitude_rows(self, attitude: object) -> FloatArray:
+        """Per-row attitude (batch, 3) [rad], checked before anything changes."""
+        try:
+            rows = np.asarray(attitude, dtype=float)
+        except (TypeError, ValueError):
+            rows = np.empty(0)
+        if rows.shape != (self.batch, 3) or not np.all(np.isfinite(rows)):
+            raise ValueError(f"attitude must be an Attitude or a finite ({self.batch}, 3) array "
+                             f"of roll, pitch, yaw [rad], got {attitude!r}")
+        return rows
 
     # ------------------------------------------------------------------ telemetry
     @property

@@ -174,6 +174,39 @@ def test_population_rows_share_the_command_but_not_the_gains() -> None:
     assert loco.support.shape == (30, 4) and loco.duty == 0.5
 
 
+@pytest.mark.parametrize("per_row_gains", [True, False])
+def test_per_row_attitudes_give_each_row_its_own_feedback(per_row_gains: bool) -> None:
+    """A (batch, 3) attitude does for each row what that row's own Attitude would."""
+    rows = np.array([[0.05, -0.1, 0.2], [-0.02, 0.08, -3.1], [0.0, 0.0, 3.0]])
+    kp, kr, ky = np.array([0.2, 0.6, 1.0]), np.full(3, 0.4), np.array([0.3, 0.1, 0.5])
+    gains = FeedbackGains(kp, kr, ky) if per_row_gains else None
+    batched = Locomotion(QUAD, gaits_for(QUAD), batch=3, gains=gains)
+    singles = [Locomotion(QUAD, gaits_for(QUAD),
+                          gains=FeedbackGains(kp[i], kr[i], ky[i]) if per_row_gains else None)
+               for i in range(3)]
+    command = Command("trot", heading=0.3)  # row 1's yaw error wraps past −π
+    for _ in range(5):
+        out = batched.step(0.004, command, rows)
+        for i, loco in enumerate(singles):
+            one = loco.step(0.004, command, Attitude(*rows[i].tolist()))
+            np.testing.assert_allclose(out.position[i], one.position[0], rtol=0, atol=1e-12)
+            np.testing.assert_allclose(batched.feed[i], loco.feed[0], rtol=0, atol=1e-12)
+    assert np.ptp(batched.feed[:, 0]) > 0.01  # the rows really differ
+
+
+@pytest.mark.parametrize("attitude", [np.zeros((2, 3)), np.zeros(3), np.full((3, 3), np.nan),
+                                      "level"])
+def test_bad_per_row_attitude_is_refused_and_nothing_changes(attitude: object) -> None:
+    loco = Locomotion(QUAD, gaits_for(QUAD), batch=3)
+    loco.step(0.004, Command("walk"), None)
+    before = loco.snapshot()
+    with pytest.raises(ValueError, match=r"finite \(3, 3\) array"):
+        loco.step(0.004, Command("trot"), attitude)  # type: ignore[arg-type]
+    after = loco.snapshot()
+    assert after.gait == before.gait and after.command == before.command
+    np.testing.assert_array_equal(after.cpg.state, before.cpg.state)
+
+
 def test_presets_must_cover_the_layouts_legs() -> None:
     wrong = {"tripod": HEXAPOD_GAITS["tripod"]}
     with pytest.raises(ValueError, match="covers legs"):
