@@ -97,3 +97,24 @@ def test_bad_gains_are_refused() -> None:
         FeedbackGains(math.nan, 0.0, 0.0)
     with pytest.raises(ValueError, match="FeedbackGains: kr has shape"):
         Locomotion(QUAD, gaits_for(QUAD), batch=3, gains=FeedbackGains(0.1, np.ones(2), 0.0))
+
+
+@pytest.mark.parametrize("per_row_gains", [False, True])
+def test_each_row_can_have_its_own_attitude(per_row_gains: bool) -> None:
+    kp = QUADRUPED_GAITS["walk"].gains.kp
+    gains = FeedbackGains(np.full(3, kp), np.zeros(3), np.zeros(3)) if per_row_gains else None
+    loco = Locomotion(QUAD, gaits_for(QUAD), batch=3, gains=gains, gait="walk")
+    rows = np.array([[0.0, -0.1, 0.0], [0.0, 0.0, 0.0], [0.0, 0.2, 0.0]])  # roll, pitch, yaw
+    out = loco.step(0.01, STAND, rows)
+    fl, thigh = QUAD.leg_index("FL"), QUAD.joint_names.index("FL_thigh")
+    assert loco.feed[:, fl] == pytest.approx(-kp * rows[:, 1])  # front: σ_p = −1
+    assert out.position[:, thigh] - 1.2 == pytest.approx(-kp * rows[:, 1])
+
+
+@pytest.mark.parametrize("bad", [np.zeros((2, 3)), np.array([[0.0, np.nan, 0.0]] * 3), "up"])
+def test_bad_attitude_rows_are_refused_and_change_nothing(bad: object) -> None:
+    loco, twin = (Locomotion(QUAD, gaits_for(QUAD), batch=3, gait="walk") for _ in range(2))
+    with pytest.raises(ValueError, match=r"attitude must be an Attitude or a finite \(3, 3\)"):
+        loco.step(0.01, Command("walk"), bad)  # type: ignore[arg-type]
+    a, b = loco.step(0.01, Command("walk"), None), twin.step(0.01, Command("walk"), None)
+    assert np.array_equal(a.position, b.position)
