@@ -23,6 +23,7 @@ VERB_MODULES: tuple[str, ...] = (
     "firmware_host.verbs.list",
     "firmware_host.verbs.log",
     "firmware_host.verbs.plot",
+    "firmware_host.verbs.replay",
     "firmware_host.verbs.check_config",
     "firmware_host.verbs.servo",
     "firmware_host.verbs.demo",

@@ -159,6 +159,7 @@ class Service:
 
     def _control(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Joint targets and velocity feed-forward for this tick, by mode."""
+        self.tick_command = self.tick_attitude = None
         zero = np.zeros_like(self.stand_pose)
         if self.mode is Mode.INIT:
             if self.t - self._init_t > INIT_TIMEOUT_S:
@@ -179,7 +180,6 @@ class Service:
             if self._ramp.done:
                 self._transition(Event.RAMP_DONE)
             return pose, zero
-        self.tick_command = self.tick_attitude = None
         if self.mode in (Mode.STAND, Mode.WALK, Mode.STOPPING):
             self.tick_command = self._controller_command(self.mode is Mode.WALK)
             self.tick_attitude = self.attitude()

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -249,6 +250,9 @@ def serve_world(spec: WorldSpec, conn: Connection) -> None:
 
     Replies are ``("ok", value)`` or ``("error", message)``.
     """
+    # A dozen device threads share this process's GIL; hand it over every 0.5 ms instead of
+    # 5 ms so that no simulated bus goes quiet for longer than a real one would.
+    sys.setswitchinterval(0.0005)
     try:
         world = SimWorld(spec)
     except Exception as err:

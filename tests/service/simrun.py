@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 import time
+from pathlib import Path
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -21,9 +22,9 @@ from firmware_host.simulation import SimulatedRobot
 class SimRun:
     description: RobotDescription
     summary: RunSummary
-    times: np.ndarray              # (samples,) monotonic s
-    joints: np.ndarray             # (samples, n_joints) rad, as the devices held them
-    bodies: list[Any]              # BodyState per sample
+    times: np.ndarray  # (samples,) monotonic s
+    joints: np.ndarray  # (samples, n_joints) rad, as the devices held them
+    bodies: list[Any]  # BodyState per sample
     limp_at_end: list[bool]
     log: list[tuple[float, str, str]]
     modes: list[tuple[float, str]]  # (monotonic s, mode) at every tick where it changed
@@ -35,6 +36,20 @@ def shipped(robot: str, **changes: Any) -> RobotDescription:
     starved of CPU for up to a second (fault policies are tested on their own)."""
     changes.setdefault("faults", FaultPolicy(silent_ticks_to_estop=1000))
     return replace(load_description(shipped_description_path(robot)), **changes)
+
+
+def tolerant_copy(robot: str, directory: Path, extra: str = "") -> Path:
+    """A copy of a shipped description file whose fault policy, like :func:`shipped`'s,
+    rides out a CPU-starved simulator (for tests that run the ``gaitd`` command);
+    ``extra`` TOML is appended."""
+    text = shipped_description_path(robot).read_text()
+    lines = [
+        "silent_ticks_to_estop = 1000" if line.startswith("silent_ticks_to_estop") else line
+        for line in text.splitlines()
+    ]
+    path = directory / f"{robot}.toml"
+    path.write_text("\n".join(lines) + "\n" + extra)
+    return path
 
 
 def walk_when_standing(gait: str) -> Callable[[Service], None]:
@@ -50,16 +65,20 @@ def walk_when_standing(gait: str) -> Callable[[Service], None]:
     return script
 
 
-def run_sim(description: RobotDescription, duration: float,
-            script: Callable[[Service], None] | None = None,
-            during: Callable[[SimulatedRobot, Service], Any] | None = None,
-            terrain: str = "flat") -> SimRun:
+def run_sim(
+    description: RobotDescription,
+    duration: float,
+    script: Callable[[Service], None] | None = None,
+    during: Callable[[SimulatedRobot, Service], Any] | None = None,
+    terrain: str = "flat",
+) -> SimRun:
     """Run ``duration`` s (then the walk-down); ``during(robot, service)`` is called every
     tick after ``script`` and may inject faults; its last return values are kept by key."""
     links = ServiceLinks(echo_log=False)
     modes: list[tuple[float, str]] = []
     kept: dict[str, Any] = {}
     with SimulatedRobot(description, terrain=terrain) as robot:
+
         def each_tick(service: Service) -> None:
             if not modes or modes[-1][1] != service.mode.value:
                 modes.append((time.monotonic(), service.mode.value))
@@ -75,5 +94,14 @@ def run_sim(description: RobotDescription, duration: float,
         limp = robot.request("limp")
     times = np.array([h[0] for h in history])
     joints = np.array([h[1] for h in history])
-    return SimRun(description, summary, times, joints, [h[2] for h in history], limp,
-                  links.log_lines, modes, kept)
+    return SimRun(
+        description,
+        summary,
+        times,
+        joints,
+        [h[2] for h in history],
+        limp,
+        links.log_lines,
+        modes,
+        kept,
+    )

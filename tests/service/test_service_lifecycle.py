@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-from simrun import run_sim, shipped, walk_when_standing
+from simrun import run_sim, shipped, tolerant_copy, walk_when_standing
 
 from firmware_host.service import Service
 from firmware_host.simulation import SimulatedRobot
@@ -66,10 +66,11 @@ def test_sigterm_mid_walk_walks_down_unloads_and_the_loop_returns() -> None:
     assert run.modes[-1][0] - run.modes[0][0] < 20.0
 
 
-def test_gaitd_sim_exits_zero_on_sigterm() -> None:
+def test_gaitd_sim_exits_zero_on_sigterm(tmp_path: Path) -> None:
+    config = tolerant_copy("quadruped", tmp_path)
     proc = subprocess.Popen(
-        [sys.executable, "-m", "firmware_host.cli", "sim", "--robot", "quadruped",
-         "--duration", "120"],
+        [sys.executable, "-m", "firmware_host.cli", "sim", "--config", str(config),
+         "--duration", "120", "--no-network"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
     try:
