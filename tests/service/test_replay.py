@@ -15,7 +15,6 @@ from simrun import tolerant_copy
 
 from firmware_host.cli import main
 
-
 # The paper tunes no feedback gains for the hexapod (its presets carry zeros), so the
 # recorded attitude would not matter; give the tripod some so that it does.
 HEXAPOD_GAINS = "\n[feedback.tripod]\nkp = 0.3\nkr = 0.3\nky = 0.1\n"

@@ -11,7 +11,10 @@ BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_service.py"
 
 def test_quick_run_prints_floor_and_service_rows() -> None:
     result = subprocess.run(
-        [sys.executable, str(BENCH), "--quick"], capture_output=True, text=True, check=False,
+        [sys.executable, str(BENCH), "--quick"],
+        capture_output=True,
+        text=True,
+        check=False,
         timeout=300,
     )
     assert result.returncode == 0, result.stderr

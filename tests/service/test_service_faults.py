@@ -59,9 +59,8 @@ def test_overrun_burst_raises_a_warning() -> None:
 
     def during(robot: SimulatedRobot, service: Service) -> None:
         if 3.0 < service.t < 3.3:
-            time.sleep(2.5 * service.period)     # a tick that overruns its deadline
+            time.sleep(2.5 * service.period)  # a tick that overruns its deadline
 
     run = run_sim(description, duration=5.0, script=walk_when_standing("walk"), during=during)
     assert run.summary.overruns >= description.faults.overrun_burst
-    assert any(level == "warning" and "overruns in the last second" in m
-               for _, level, m in run.log)
+    assert any(level == "warning" and "overruns in the last second" in m for _, level, m in run.log)

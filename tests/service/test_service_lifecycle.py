@@ -3,6 +3,7 @@ the robot down and exits 0."""
 
 from __future__ import annotations
 
+import itertools
 import os
 import signal
 import socket
@@ -26,7 +27,7 @@ def test_sd_notify_ready_before_watchdog_and_pings_twice_per_interval(
         sock.bind(str(path))
         sock.setblocking(False)
         monkeypatch.setenv("NOTIFY_SOCKET", str(path))
-        monkeypatch.setenv("WATCHDOG_USEC", "600000")          # WatchdogSec=0.6
+        monkeypatch.setenv("WATCHDOG_USEC", "600000")  # WatchdogSec=0.6
         monkeypatch.setenv("WATCHDOG_PID", str(os.getpid()))
         received: list[tuple[float, str]] = []
 
@@ -37,15 +38,14 @@ def test_sd_notify_ready_before_watchdog_and_pings_twice_per_interval(
                 except BlockingIOError:
                     return
 
-        run_sim(shipped("quadruped"), duration=3.0, script=walk_when_standing("walk"),
-                during=drain)
+        run_sim(shipped("quadruped"), duration=3.0, script=walk_when_standing("walk"), during=drain)
         drain(None, None)  # type: ignore[arg-type]
     texts = [t for _, t in received]
     first_ready = next(i for i, t in enumerate(texts) if "READY=1" in t)
     pings = [when for when, t in received if "WATCHDOG=1" in t]
     assert first_ready < texts.index(next(t for t in texts if "WATCHDOG=1" in t))
-    gaps = [b - a for a, b in zip(pings, pings[1:], strict=False)]
-    assert len(pings) >= 8 and max(gaps) <= 0.3 + 0.05   # ≥ 2 pings per 0.6 s
+    gaps = [b - a for a, b in itertools.pairwise(pings)]
+    assert len(pings) >= 8 and max(gaps) <= 0.3 + 0.05  # ≥ 2 pings per 0.6 s
     assert any("STATUS=mode walk" in t for t in texts)
     assert "STOPPING=1" in texts[-1] or any("STOPPING=1" in t for t in texts)
 
@@ -58,10 +58,11 @@ def test_sigterm_mid_walk_walks_down_unloads_and_the_loop_returns() -> None:
             sent["at"] = service.t
             os.kill(os.getpid(), signal.SIGTERM)
 
-    run = run_sim(shipped("hexapod"), duration=60.0, script=walk_when_standing("tripod"),
-                  during=during)
+    run = run_sim(
+        shipped("hexapod"), duration=60.0, script=walk_when_standing("tripod"), during=during
+    )
     order = [m for _, m in run.modes]
-    assert order[order.index("walk"):] == ["walk", "stopping", "stand", "rest"]
+    assert order[order.index("walk") :] == ["walk", "stopping", "stand", "rest"]
     assert run.summary.final_mode == "unloaded" and all(run.limp_at_end)
     assert run.modes[-1][0] - run.modes[0][0] < 20.0
 
@@ -69,9 +70,20 @@ def test_sigterm_mid_walk_walks_down_unloads_and_the_loop_returns() -> None:
 def test_gaitd_sim_exits_zero_on_sigterm(tmp_path: Path) -> None:
     config = tolerant_copy("quadruped", tmp_path)
     proc = subprocess.Popen(
-        [sys.executable, "-m", "firmware_host.cli", "sim", "--config", str(config),
-         "--duration", "120", "--no-network"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        [
+            sys.executable,
+            "-m",
+            "firmware_host.cli",
+            "sim",
+            "--config",
+            str(config),
+            "--duration",
+            "120",
+            "--no-network",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
     )
     try:
         assert proc.stderr is not None

@@ -6,13 +6,13 @@ import math
 
 import numpy as np
 import pytest
+from simrun import SimRun, run_sim, shipped, walk_when_standing
 
+from controllers.gaits import gaits_for
 from firmware_host.app import layout_of
 from firmware_host.simulation import POWER_UP_FOLD
-from simrun import SimRun, run_sim, shipped, walk_when_standing
-from controllers.gaits import gaits_for
 
-QUANTUM = math.radians(0.24)          # one LX-224HV position unit
+QUANTUM = math.radians(0.24)  # one LX-224HV position unit
 
 
 def _mode_span(run: SimRun, mode: str) -> tuple[float, float]:
@@ -27,7 +27,9 @@ def _thigh_signals(run: SimRun, t0: float, t1: float) -> tuple[np.ndarray, np.nd
     keep = (run.times >= t0) & (run.times <= t1)
     cols, names = [], []
     for leg in d.legs:
-        (i, j), = [(i, j) for i, j in enumerate(d.joints) if j.leg == leg.name and j.role == "thigh"]
+        ((i, j),) = [
+            (i, j) for i, j in enumerate(d.joints) if j.leg == leg.name and j.role == "thigh"
+        ]
         cols.append((run.joints[keep, i] - j.neutral) * j.direction)
         names.append(leg.name)
     return run.times[keep], np.array(cols), names
@@ -39,8 +41,7 @@ def _measured_lags(times: np.ndarray, signals: np.ndarray, omega: float) -> np.n
     return np.mod(-np.angle(z / z[0]), 2 * math.pi)
 
 
-CASES = [("hexapod", "tripod"), ("hexapod", "wave"), ("quadruped", "walk"),
-         ("quadruped", "trot")]
+CASES = [("hexapod", "tripod"), ("hexapod", "wave"), ("quadruped", "walk"), ("quadruped", "trot")]
 
 
 @pytest.mark.parametrize(("robot", "gait"), CASES)
@@ -56,9 +57,10 @@ def test_commanded_gait_arrives_at_the_devices(robot: str, gait: str) -> None:
     expected = np.mod([preset.lag(leg) - preset.lag(legs[0]) for leg in legs], 2 * math.pi)
     measured = _measured_lags(times, signals, preset.omega_per_second)
     error = np.angle(np.exp(1j * (measured - expected)))
-    assert np.all(np.abs(error) < 0.35), dict(zip(legs, np.round(measured, 2)))
+    assert np.all(np.abs(error) < 0.35), dict(zip(legs, np.round(measured, 2), strict=False))
     assert np.ptp(signals, axis=1).min() > 0.1 * preset.thigh * 2 * min(
-        j.scale for j in description.joints if j.role == "thigh")
+        j.scale for j in description.joints if j.role == "thigh"
+    )
 
 
 @pytest.mark.parametrize("robot", ["hexapod", "quadruped"])
