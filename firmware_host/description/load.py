@@ -151,12 +151,9 @@ def _bus(name: str, r: TableReader) -> BusDescription:
 
 def _can_options(r: TableReader) -> tuple[tuple[str, str | int | bool], ...]:
     """Extra keyword arguments for ``can.Bus`` (e.g. socketcand's ``host`` and ``port``)."""
-    options = []
-    for key in r.keys():
-        value = r.scalar(key)
-        options.append((key, value))
+    options = tuple((key, r.scalar(key)) for key in r.names())
     r.finish()
-    return tuple(options)
+    return options
 
 
 def _joint(

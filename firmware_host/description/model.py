@@ -121,7 +121,7 @@ class RobotDescription:
     feedback: tuple[tuple[str, FeedbackDescription], ...] = ()  # gait → gains override
     faults: FaultPolicy = field(default_factory=FaultPolicy)
     realtime: RealtimeDescription = field(default_factory=RealtimeDescription)
-    zenoh: Mapping[str, Any] = field(default_factory=dict)   # [zenoh], see firmware_host.link.config
+    zenoh: Mapping[str, Any] = field(default_factory=dict)  # see firmware_host.link.config
     recording: RecordingDescription = field(default_factory=RecordingDescription)
     source: str = ""  # the file it came from
     text: str = ""  # the TOML text itself (stored in recordings)

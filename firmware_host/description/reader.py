@@ -140,7 +140,8 @@ class TableReader:
             raise self.error(name, f"expected a table, got {value!r}")
         return value
 
-    def keys(self) -> list[str]:
+    def names(self) -> list[str]:
+        """Every key this table holds."""
         return list(self._data)
 
     def scalar(self, name: str) -> str | int | bool:
