@@ -194,12 +194,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     count, seconds = (20, 1.0) if args.quick else (400, 8.0)
 
-    rows = []
+    rows: list[tuple[str, str, float, float, float, float | None, float | None]] = []
     for rate in (LOOP_HZ, 2000.0):
         rtt = round_trips(rate, count)
-        target = 1e3 / LOOP_HZ + 2.0
+        rtt_target = 1e3 / LOOP_HZ + 2.0
         rows.append((f"cmd round trip, loop {rate:g} Hz", "ms", pct(rtt, 50), pct(rtt, 99),
-                     float(np.mean(rtt)), target, pct(rtt, 99) / target))
+                     float(np.mean(rtt)), rtt_target, pct(rtt, 99) / rtt_target))
     runs = {on: tick_costs(seconds, on) for on in (True, False)}
     added = float(np.mean(runs[True]["publish_cpu_us"]) - np.mean(runs[False]["publish_cpu_us"]))
     for key, what in (("publish_cpu_us", "CPU"), ("publish_us", "wall")):
@@ -217,7 +217,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"{'link on loopback (robot loop ' + format(LOOP_HZ, 'g') + ' Hz)':<38} {'unit':>4} "
           f"{'median':>8} {'p99':>8} {'mean':>8} {'target':>8} {'ratio':>6}")
     for name, unit, median, p99, mean, target, ratio in rows:
-        tail = f"{target:>8.1f} {ratio:>6.2f}" if target is not None else f"{'':>8} {'':>6}"
+        tail = f"{'':>8} {'':>6}"
+        if target is not None and ratio is not None:
+            tail = f"{target:>8.1f} {ratio:>6.2f}"
         print(f"{name:<38} {unit:>4} {median:>8.1f} {p99:>8.1f} {mean:>8.1f} {tail}")
     print(f"({count} commands per rate; publish runs {seconds:g} s, "
           f"{len(runs[True]['publish_us'])} ticks with telemetry on; ratio = p99 or "

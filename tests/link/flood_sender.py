@@ -41,10 +41,11 @@ def main() -> None:
             if len(replies) != 1:
                 wrong_count += 1
                 continue
-            if replies[0].ok is not None:
+            error = replies[0].err
+            if error is None:
                 acks += 1
             else:
-                errors[json.loads(replies[0].err.payload.to_bytes())["error"]] += 1
+                errors[json.loads(error.payload.to_bytes())["error"]] += 1
         print(json.dumps({"sent": len(pending), "sent_s": sent_s, "acks": acks,
                           "errors": dict(errors), "not_one_reply": wrong_count,
                           "elapsed_s": time.monotonic() - start}))

@@ -171,11 +171,10 @@ class BareLink:
     def __init__(self, table: dict[str, Any]) -> None:
         self.now = 100.0
         port = free_port()
-        config = LinkConfig.from_description(
-            {"listen": [f"tcp/127.0.0.1:{port}"], **table}, "hexapod"
-        )
+        listen = f"tcp/127.0.0.1:{port}"
+        config = LinkConfig.from_description({"listen": [listen], **table}, "hexapod")
         self.link = RobotLink.open(config, SPEC, clock=lambda: self.now)
-        self.session = zenoh.open(OperatorConfig.from_cli([config.listen[0]], None).zenoh_config())
+        self.session = zenoh.open(OperatorConfig.from_cli([listen], None).zenoh_config())
 
     def send(self, verb: str, payload: bytes = b"{}") -> Any:
         """Issue a query without waiting; iterate the result for its replies."""
@@ -202,9 +201,12 @@ def raw_get(
     kwargs: dict[str, Any] = {"timeout": timeout, "encoding": JSON}
     if payload is not None:
         kwargs["payload"] = payload
-    replies = []
-    for reply in session.get(key, **kwargs):
-        sample = reply.ok
-        data = sample.payload.to_bytes() if sample is not None else reply.err.payload.to_bytes()
-        replies.append((sample is not None, json.loads(data)))
-    return replies
+    return [decode(reply) for reply in session.get(key, **kwargs)]
+
+
+def decode(reply: zenoh.Reply) -> tuple[bool, dict[str, Any]]:
+    """``(is_ok_reply, body)`` of one reply."""
+    sample, error = reply.ok, reply.err
+    payload = sample.payload if sample is not None else error.payload if error else None
+    assert payload is not None
+    return sample is not None, json.loads(payload.to_bytes())

@@ -4,22 +4,19 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
+from typing import Any
 
 import pytest
-from linkrig import BareLink, TestRobot
+import zenoh
+from linkrig import BareLink, TestRobot, decode
 
 from firmware_host.link import OperatorLink
 from firmware_host.link.robot import QUERIES_PER_POLL
 
 
-def replies(handler: object) -> list[tuple[bool, dict[str, object]]]:
-    out = []
-    for reply in handler:  # type: ignore[attr-defined]
-        sample = reply.ok
-        data = sample.payload.to_bytes() if sample else reply.err.payload.to_bytes()
-        out.append((sample is not None, json.loads(data)))
-    return out
+def replies(handler: Iterable[zenoh.Reply]) -> list[tuple[bool, dict[str, Any]]]:
+    return [decode(reply) for reply in handler]
 
 
 def test_ack_carries_the_tick_and_the_resulting_state(
