@@ -113,8 +113,9 @@ def _reference(phase0: np.ndarray, t: np.ndarray) -> np.ndarray:
     return out
 
 
-def _network_costs(repeats: int) -> tuple[float, float, float, float]:
-    """(exact 400 steps [ms], Euler 400 steps [ms], exact error, Euler error) at dt = 50 ms."""
+def _network_costs(repeats: int) -> tuple[float, float, float, float, float]:
+    """400 steps at dt = 50 ms: exact step + output, exact step only, Euler [ms each];
+    max error of the exact and the Euler outputs against the reference."""
     dt, steps = 0.05, 400
     # Within π of the preset's lags, so every integrator targets the same Θ̃ (not only
     # mod 2π): Euler and the reference take Θ̃ as given, the exact network as nearest.
@@ -128,6 +129,12 @@ def _network_costs(repeats: int) -> tuple[float, float, float, float]:
             cpg.step(dt)
             xs[k] = cpg.output()[0][0]
         return xs
+
+    def exact_steps() -> np.ndarray:
+        cpg = _exact_network(phase0)
+        for _ in range(steps):
+            cpg.step(dt)
+        return cpg.phase
 
     def euler_run() -> np.ndarray:
         net = EulerGDCPG(N4, MU, A)
@@ -146,8 +153,8 @@ def _network_costs(repeats: int) -> tuple[float, float, float, float]:
         return min(times) * 1e3
 
     ref = _reference(phase0, dt * np.arange(1, steps + 1))
-    return (best(exact_run), best(euler_run), float(np.abs(exact_run() - ref).max()),
-            float(np.abs(euler_run() - ref).max()))
+    return (best(exact_run), best(exact_steps), best(euler_run),
+            float(np.abs(exact_run() - ref).max()), float(np.abs(euler_run() - ref).max()))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -179,10 +186,13 @@ def main(argv: list[str] | None = None) -> int:
         target = "≤ 20 / ≤ 50" if "hexapod" in name and batch == 1 else "-"
         ratio = f"  ({median / 20:.2f}× / {p99 / 50:.2f}×)" if target != "-" else ""
         print(f"{name:<44} {n:>7} {median:>10.1f} {p99:>8.1f}  {target}{ratio}")
-    exact_ms, euler_ms, exact_err, euler_err = _network_costs(repeats)
+    exact_ms, steps_ms, euler_ms, exact_err, euler_err = _network_costs(repeats)
+    print(f"{'400 GD-CPG steps, exact (step only)':<44} {400:>7} "
+          f"{steps_ms * 1e3 / 400:>10.1f} {'':>8}  total {steps_ms:.2f} ms "
+          f"(≤ 2 ms: {steps_ms / 2:.2f}×; paper, MATLAB: ≈ 6 ms)")
     print(f"{'400 GD-CPG steps, exact (step + output)':<44} {400:>7} "
           f"{exact_ms * 1e3 / 400:>10.1f} {'':>8}  total {exact_ms:.2f} ms "
-          f"(≤ 2 ms: {exact_ms / 2:.2f}×; paper, MATLAB: ≈ 6 ms)")
+          f"(≤ 2 ms: {exact_ms / 2:.2f}×)")
     print(f"{'400 steps, explicit Euler baseline':<44} {400:>7} "
           f"{euler_ms * 1e3 / 400:>10.1f} {'':>8}  total {euler_ms:.2f} ms")
     print(f"cost per step, Euler / exact: {euler_ms / exact_ms:.2f}×;  max error against "

@@ -278,6 +278,7 @@ class GDCPG:
         self._phase, self._phase_rate = view(self._sl_phi), view(self._sl_phi, rate=True)
         self._amps = view(self._sl_r).reshape(b, k, n)
         self._amp_rates = view(self._sl_rd).reshape(b, k, n)
+        self._r, self._r_rate = self._amps[:, 0], self._amp_rates[:, 0]
         self._offset, self._offset_rate = view(self._sl_c), view(self._sl_cd)
         self._pattern = view(self._sl_th)
 
@@ -295,7 +296,7 @@ class GDCPG:
     @property
     def amplitude(self) -> FloatArray:
         """Amplitude r of the first channel, (batch, n)."""
-        return self._amps[:, 0]
+        return self._r
 
     @property
     def amplitudes(self) -> FloatArray:
@@ -339,10 +340,14 @@ class GDCPG:
     def output(self) -> tuple[FloatArray, FloatArray]:
         """x = c + r·sin(w) and its exact time derivative, (batch, n) each (Eq. 1, 4)."""
         w, w_rate = self.warped()
-        s, co = np.sin(w), np.cos(w)
-        r, r_rate = self._amps[:, 0], self._amp_rates[:, 0]
-        x = self.offset + r * s
-        x_rate = self.offset_rate + r_rate * s + r * co * w_rate
+        s = np.sin(w)
+        x = np.multiply(self._r, s)
+        x += self._offset
+        x_rate = np.cos(w)
+        x_rate *= self._r
+        x_rate *= w_rate
+        x_rate += np.multiply(self._r_rate, s, out=s)
+        x_rate += self._offset_rate
         return x, x_rate
 
     def snapshot(self) -> CPGState:
