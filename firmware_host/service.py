@@ -40,7 +40,7 @@ class RunSummary:
     lateness_max_us: float = 0.0
     faults: list[str] = field(default_factory=list)
     final_mode: str = ""
-    loop: LoopSnapshot | None = None   # whole-run lateness and work-time statistics
+    loop: LoopSnapshot | None = None  # whole-run lateness and work-time statistics
 
 
 class Service:
@@ -69,7 +69,7 @@ class Service:
         upper = np.array([j.upper for j in description.joints])
         speed = np.array([j.max_speed for j in description.joints])
         self.stand_pose = self._stand_pose()
-        self.rest_pose = np.clip(self.stand_pose, lower, upper)
+        self.rest_pose = np.array([j.rest for j in description.joints])
         self.safety = SafetyStage(lower, upper, speed, initial=self.stand_pose)
         self.joint_names = [j.name for j in description.joints]
         self.leg_names = [leg.name for leg in description.legs]
@@ -84,7 +84,6 @@ class Service:
         self._init_since = 0.0  # monotonic s: positions must be newer than this
         self._init_t = 0.0  # service time when init began
         self.now = 0.0
-        self._stopping_requested = False
         self._shutdown_started: float | None = None
         self._imu_was_stale = False
 
@@ -270,15 +269,13 @@ class Service:
             self._log("warning", "shutdown ramp timed out: unloading where the joints are")
             self._enter(Mode.UNLOADED)
             return
-        step = {Mode.WALK: Event.STOP, Mode.STAND: Event.REST, Mode.INIT: None}
-        if self.mode in step:
-            event = step[self.mode]
-            if event is None:
-                self._enter(Mode.UNLOADED)
-            else:
-                self._transition(event)
-        elif self.mode is Mode.STANDUP:
-            pass  # finish standing up, then rest
+        # A stand-up, stop or rest under way finishes first; init never stood up: unload.
+        if self.mode is Mode.WALK:
+            self._transition(Event.STOP)
+        elif self.mode is Mode.STAND:
+            self._transition(Event.REST)
+        elif self.mode is Mode.INIT:
+            self._enter(Mode.UNLOADED)
 
     # ----------------------------------------------------------------- faults
     def _apply_fault_policy(self) -> None:

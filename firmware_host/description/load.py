@@ -191,6 +191,7 @@ def _joint(
         lower=lower,
         upper=upper,
         max_speed=r.number("max_speed", lo=0.01, hi=100.0),
+        rest=r.number("rest", neutral, lo=lower, hi=upper),
         sign=sign,
     )
     if bus.type == "lx224":

@@ -44,6 +44,7 @@ class JointDescription:
     upper: float
     max_speed: float
     sign: int = 1
+    rest: float = 0.0  # pose of ``rest`` (body lowered) [rad]; the loader defaults it to neutral
     center_units: int = 500  # LX-224HV: position units at joint angle 0
     motor_model: str = "AK80-9"  # MIT CAN: entry of the motor-model table
     kp: float = 0.0  # MIT CAN: position gain in walking [N·m/rad]
