@@ -251,19 +251,22 @@ class RobotLink:
 
     def due(self, stream: str, now: float) -> bool:
         """Whether :meth:`publish` of ``stream`` at ``now`` (s) would send: skip building it."""
-        return stream in self._telemetry and self._gates[stream].due(now)
+        return self._gate(stream).due(now)
 
     def publish(self, stream: str, payload: Mapping[str, Any], now: float) -> bool:
         """Put ``payload`` on ``telemetry/<stream>`` if its rate allows at ``now`` (s).
 
         Returns whether it was sent. Never blocks (congestion control DROP).
         """
-        if stream not in self._gates:
-            raise ValueError(f"unknown telemetry stream {stream!r}; known: {', '.join(STREAMS)}")
-        publisher = self._telemetry.get(stream)
-        if publisher is None or not self._gates[stream].take(now):
+        if not self._gate(stream).take(now):
             return False
-        return self._put(publisher, encode_json(payload))
+        return self._put(self._telemetry[stream], encode_json(payload))
+
+    def _gate(self, stream: str) -> PeriodGate:
+        gate = self._gates.get(stream)
+        if gate is None:
+            raise ValueError(f"unknown telemetry stream {stream!r}; known: {', '.join(STREAMS)}")
+        return gate
 
     def status(self, state: Mapping[str, Any], now: float) -> bool:
         """Publish ``state`` on ``status`` when it changed, and at least every second.
