@@ -23,13 +23,23 @@ Phase targets: Matsuoka networks get their gait from inter-oscillator weights, w
 fix only a few patterns. To hold any preset's lags ψ (DESIGN §3, lags), leg i is
 driven towards the rotated signals of the others, x̂_ij = cos δ·x_j − sin δ·ẋ_j/ω with
 δ = ψ_i − ψ_j (x_j(t) delayed by δ/ω for a near-harmonic x_j), by
-s_f = 1 + k·e_i, s_e = 1 − k·e_i, e_i = mean_j x̂_ij − x_i, k = 0.5; ẋ_j is taken from
+s_f = 1 + k·e_i, s_e = 1 − k·e_i, e_i = mean_j x̂_ij − x_i, k = 0.2; ẋ_j is taken from
 the uncoupled neuron dynamics. This coupling is this module's construction, not the
-paper's; the paper does not print its Matsuoka network.
+paper's; the paper does not print its Matsuoka network. For lags of 0 and π (trot,
+gallop, tripod) the rotation is exact, because the symmetric oscillator has odd
+harmonics only, and the locked cycle is P₀, A₀ exactly; for the walk's quarter lags the
+harmonics rotate by 3δ, 5δ, … instead of δ, and the locked walk comes out about 3 %
+smaller and 1.4 % faster than its targets (k trades this against locking time: ≈ 4 s
+from the start state here).
 
-Output and joints: the thigh signal is c + (r/A₀)·x (CPG units), the knee Eq. 5 as
-printed on it, A_k·(1 − (x/A₀)²) while the thigh falls (swing), 0 while it rises, and
-the ankle Eq. 6; joint targets are neutral + direction·scale·signal clipped to the
+Output and joints: the thigh signal is c + (r/A₀)·x (CPG units). The knee is Eq. 5 as
+printed, A_k·(1 − (x/A_h)²) while the thigh falls (swing, ẋ ≤ 0) and 0 while it rises,
+with A_h the thigh value at this swing's lift-off (held per leg) rather than the
+target amplitude: then the knee starts from 0 at lift-off whatever height the cycle
+actually reached (ẋ jumps where a neuron switches on, so a phase angle built from ẋ
+would make the knee jump), is clipped at 0, and lands at 0 when the trough is as deep
+as the peak was high — exactly so for lags of 0 and π, within a few mrad for the walk.
+The ankle is Eq. 6. Joint targets are neutral + direction·scale·signal clipped to the
 limits (DESIGN §3). There is no vestibular feedback (the paper's Matsuoka-CPG has
 none): ``attitude`` is accepted and ignored. The oscillator makes symmetric rhythms, so
 only presets with duty β = 1/2 are accepted. Integration: classical Runge–Kutta with
@@ -54,11 +64,12 @@ FloatArray = npt.NDArray[np.float64]
 
 __all__ = ["A0", "P0", "Matsuoka"]
 
-TAU_RATIO, INHIBITION, ADAPTATION, COUPLING = 2.0, 2.0, 2.5, 0.5
+TAU_RATIO, INHIBITION, ADAPTATION, COUPLING = 2.0, 2.0, 2.5, 0.2
 P0 = 7.5615396  # limit-cycle period for τ_r = 1 s [s]
 A0 = 0.4603854  # limit-cycle amplitude of x = y_f − y_e for s = 1
 _MAX_STEP = 0.1  # RK4 step [τ_r]
 _STOPPED = 1e-4
+_MIN_PEAK = 0.1  # smallest A_h [A₀] a lift-off may set
 _ROLES = ("thigh", "knee", "ankle")
 
 
@@ -100,8 +111,8 @@ class Matsuoka:
         # Neurons (batch, 2, n): row 0 flexor, row 1 extensor; started on a spread of
         # states so the coupling has a pattern to pull into its lags.
         lags = self._lags(first)
-        self._u = np.broadcast_to(np.stack([1.0 + 0.5 * np.sin(-lags),
-                                            1.0 - 0.5 * np.sin(-lags)]), (batch, 2, n)).copy()
+        spread = 0.5 * np.sin(0.25 * math.pi - lags)
+        self._u = np.broadcast_to(np.stack([1.0 + spread, 1.0 - spread]), (batch, 2, n)).copy()
         self._v = np.zeros((batch, 2, n))
         # Amplitude r (thigh R, knee A_k, ankle A_a) and offset c, with rates: filters of Eq. 1.
         self._amp, self._amp_rate, self._amp_target = np.zeros(3), np.zeros(3), np.zeros(3)
@@ -110,6 +121,8 @@ class Matsuoka:
         self._signal = np.zeros((batch, 3 * n))
         self._signal_rate = np.zeros((batch, 3 * n))
         self._x_rate = np.zeros((batch, n))
+        self._swing = np.zeros((batch, n), dtype=bool)
+        self._peak = np.full((batch, n), A0)  # thigh x at the last lift-off (A_h of Eq. 5)
 
     # ------------------------------------------------------------------ commands
     def check_gait(self, name: str) -> None:
@@ -151,30 +164,29 @@ class Matsuoka:
         self._command = command
 
     # ------------------------------------------------------------------ dynamics
-    def _derivatives(self, u: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray,
-                                                                   FloatArray]:
-        """u̇, v̇ (batch, 2, n) [1/s] and ẋ of the uncoupled neurons (batch, n)."""
+    def _derivatives(self, u: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """u̇, v̇ [1/s] of the coupled network, (batch, 2, n) each."""
         y = np.maximum(u, 0.0)
         free = 1.0 - u - ADAPTATION * v - INHIBITION * y[:, ::-1]
         active = u > 0.0
-        x_rate = (free[:, 0] * active[:, 0] - free[:, 1] * active[:, 1]) / self._tau
+        free_rate = (free[:, 0] * active[:, 0] - free[:, 1] * active[:, 1]) / self._tau
         x = y[:, 0] - y[:, 1]
-        pull = (x @ self._cos_d.T - (x_rate / self._omega) @ self._sin_d.T) - x
+        pull = (x @ self._cos_d.T - (free_rate / self._omega) @ self._sin_d.T) - x
         du = free / self._tau
         du[:, 0] += COUPLING * pull / self._tau
         du[:, 1] -= COUPLING * pull / self._tau
         dv = (y - v) / (TAU_RATIO * self._tau)
-        return du, dv, x_rate
+        return du, dv
 
     def _integrate(self, dt: float) -> None:
         steps = max(1, math.ceil(dt / (_MAX_STEP * self._tau)))
         h = dt / steps
         u, v = self._u, self._v
         for _ in range(steps):
-            k1u, k1v, _ = self._derivatives(u, v)
-            k2u, k2v, _ = self._derivatives(u + 0.5 * h * k1u, v + 0.5 * h * k1v)
-            k3u, k3v, _ = self._derivatives(u + 0.5 * h * k2u, v + 0.5 * h * k2v)
-            k4u, k4v, _ = self._derivatives(u + h * k3u, v + h * k3v)
+            k1u, k1v = self._derivatives(u, v)
+            k2u, k2v = self._derivatives(u + 0.5 * h * k1u, v + 0.5 * h * k1v)
+            k3u, k3v = self._derivatives(u + 0.5 * h * k2u, v + 0.5 * h * k2v)
+            k4u, k4v = self._derivatives(u + h * k3u, v + h * k3v)
             u = u + (h / 6.0) * (k1u + 2.0 * k2u + 2.0 * k3u + k4u)
             v = v + (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
         self._u, self._v = u, v
@@ -201,14 +213,19 @@ class Matsuoka:
             self._integrate(dt)
             self._filter(dt)
         n = self._n
-        _, _, x_rate = self._derivatives(self._u, self._v)
+        du, _ = self._derivatives(self._u, self._v)
+        active = self._u > 0.0
         y = np.maximum(self._u, 0.0)
-        unit = (y[:, 0] - y[:, 1]) / A0  # ≈ sin of the cycle phase
-        unit_rate = x_rate / A0
-        self._x_rate = x_rate
-        swing = unit_rate <= 0.0
-        shape = np.where(swing, np.maximum(1.0 - unit * unit, 0.0), 0.0)  # Eq. 5
-        shape_rate = np.where(swing & (shape > 0.0), -2.0 * unit * unit_rate, 0.0)
+        x = y[:, 0] - y[:, 1]
+        x_rate = du[:, 0] * active[:, 0] - du[:, 1] * active[:, 1]
+        swing = x_rate <= 0.0
+        lift_off = swing & ~self._swing
+        self._peak = np.where(lift_off, np.maximum(x, _MIN_PEAK * A0), self._peak)
+        self._swing, self._x_rate = swing, x_rate
+        unit, unit_rate = x / A0, x_rate / A0
+        ratio = x / self._peak
+        shape = np.where(swing, np.maximum(1.0 - ratio * ratio, 0.0), 0.0)  # Eq. 5
+        shape_rate = np.where(shape > 0.0, -2.0 * ratio * x_rate / self._peak, 0.0)
         r, r_rate = self._amp, self._amp_rate
         sig, sig_rate = self._signal, self._signal_rate
         sig[:, :n] = self._off + r[0] * unit
@@ -230,7 +247,10 @@ class Matsuoka:
 
     @property
     def support(self) -> npt.NDArray[np.bool_]:
-        """True for legs whose thigh signal rises (support, §3.3), (batch, n_legs)."""
+        """True for legs whose thigh signal rises (support, §3.3; all legs once stopped),
+        (batch, n_legs)."""
+        if self.is_stopped:
+            return np.ones((self.batch, self._n), dtype=bool)
         mask: npt.NDArray[np.bool_] = self._x_rate > 0.0
         return mask
 
