@@ -24,7 +24,7 @@ from bench_loop_floor import measure_floor, table
 from firmware_host.clock import LoopSnapshot
 from firmware_host.description.load import load_description, shipped_description_path
 from firmware_host.runner import run_service
-from firmware_host.service import Service
+from firmware_host.service import walk_when_standing
 from firmware_host.service_io import ServiceLinks
 from firmware_host.simulation import SimulatedRobot
 
@@ -33,17 +33,11 @@ RATES_HZ = (100.0, 250.0, 500.0)
 
 def measure_service(robot: str, rate_hz: float, duration_s: float) -> tuple[LoopSnapshot, str]:
     description = replace(load_description(shipped_description_path(robot)), rate_hz=rate_hz)
-    walked = False
-
-    def walk(service: Service) -> None:
-        nonlocal walked
-        if not walked and service.mode.value == "stand":
-            walked = True
-            service.command("walk", {})
-
     links = ServiceLinks(echo_log=False)
     with SimulatedRobot(description) as sim:
-        summary = run_service(sim.description, links, duration=duration_s, script=walk)
+        summary = run_service(
+            sim.description, links, duration=duration_s, script=walk_when_standing()
+        )
     assert summary.loop is not None
     return summary.loop, "; ".join(summary.faults) or "none"
 

@@ -299,3 +299,20 @@ class Service:
     def _stand_pose(self) -> np.ndarray:
         out = self.locomotion.stand_pose()
         return np.asarray(out, dtype=float)
+
+
+def walk_when_standing(gait: str | None = None) -> Callable[[Service], None]:
+    """A :meth:`Service.run` script: the first time the robot stands, command ``walk``
+    (in ``gait``, default the current one); if that is refused, log it and shut down."""
+    walked = False
+
+    def script(service: Service) -> None:
+        nonlocal walked
+        if not walked and service.mode is Mode.STAND:
+            walked = True
+            ok, _, reply = service.command("walk", {} if gait is None else {"gait": gait})
+            if not ok:
+                service._log("error", f"cannot walk: {reply}")
+                service.request_shutdown()
+
+    return script

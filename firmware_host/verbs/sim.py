@@ -17,7 +17,7 @@ from firmware_host.description.reader import ConfigError
 from firmware_host.link.cliargs import add_robot_link_arguments, robot_link_overrides
 from firmware_host.link.errors import LinkError
 from firmware_host.runner import open_links, print_summary, run_service
-from firmware_host.service import Service
+from firmware_host.service import walk_when_standing
 from firmware_host.simulation import SimulatedRobot, SimulationError
 from sim_stub.terrain import TERRAINS
 
@@ -105,17 +105,6 @@ def run(args: argparse.Namespace) -> int:
     except (LinkError, OSError, ValueError) as err:
         print(f"gaitd sim: {err}", file=sys.stderr)
         return 1
-    walked = False
-
-    def walk_once_standing(service: Service) -> None:
-        nonlocal walked
-        if not walked and service.mode.value == "stand":
-            walked = True
-            ok, _, reply = service.command("walk", {"gait": gait})
-            if not ok:
-                print(f"gaitd sim: {reply}", file=sys.stderr)
-                service.request_shutdown()
-
     try:
         with SimulatedRobot(description, terrain=args.terrain) as robot:
             print(
@@ -124,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             summary = run_service(
-                robot.description, links, duration=args.duration, script=walk_once_standing
+                robot.description, links, duration=args.duration, script=walk_when_standing(gait)
             )
     except (SimulationError, DeviceError) as err:
         print(f"gaitd sim: {err}", file=sys.stderr)

@@ -52,19 +52,6 @@ def tolerant_copy(robot: str, directory: Path, extra: str = "") -> Path:
     return path
 
 
-def walk_when_standing(gait: str) -> Callable[[Service], None]:
-    walked = False
-
-    def script(service: Service) -> None:
-        nonlocal walked
-        if not walked and service.mode.value == "stand":
-            walked = True
-            ok, _, reply = service.command("walk", {"gait": gait})
-            assert ok, reply
-
-    return script
-
-
 def run_sim(
     description: RobotDescription,
     duration: float,

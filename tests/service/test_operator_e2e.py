@@ -1,0 +1,113 @@
+"""An operator on loopback drives running `gaitd sim` robots through the real CLI (issue 6)."""
+
+from __future__ import annotations
+
+import json
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from simrun import tolerant_copy
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class RunningSim:
+    def __init__(self, config: Path, robot_id: str) -> None:
+        self.robot_id = robot_id
+        self.endpoint = f"tcp/127.0.0.1:{_free_port()}"
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "firmware_host.cli", "sim", "--config", str(config),
+             "--duration", "300", "--listen", self.endpoint, "--id", robot_id],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        )
+        assert self.proc.stderr is not None
+        deadline = time.monotonic() + 60
+        seen = []
+        while time.monotonic() < deadline:
+            line = self.proc.stderr.readline()
+            seen.append(line)
+            if "mode stand -> walk" in line:
+                return
+            if not line and self.proc.poll() is not None:
+                break
+        self.stop()
+        pytest.fail(f"{robot_id} never walked:\n" + "".join(seen))
+
+    def stop(self) -> tuple[int, str]:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+        try:
+            out, _ = self.proc.communicate(timeout=40)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            out, _ = self.proc.communicate()
+        return self.proc.returncode, out
+
+
+def gaitd(*argv: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "firmware_host.cli", *argv],
+                          capture_output=True, text=True, timeout=120, check=False)
+
+
+@pytest.fixture
+def hexapods(tmp_path: Path) -> Iterator[tuple[RunningSim, RunningSim]]:
+    config = tolerant_copy("hexapod", tmp_path)
+    first = RunningSim(config, "hexa1")
+    try:
+        second = RunningSim(config, "hexa2")
+    except BaseException:
+        first.stop()
+        raise
+    try:
+        yield first, second
+    finally:
+        codes = [first.stop()[0], second.stop()[0]]
+        assert codes == [0, 0], "a robot did not shut down cleanly"
+
+
+def test_operator_walks_the_hexapod_through_every_gait_and_reaches_only_its_robot(
+    hexapods: tuple[RunningSim, RunningSim],
+) -> None:
+    one, two = hexapods
+    both = ["--connect", one.endpoint, "--connect", two.endpoint]
+    listed = gaitd("list", *both, "--timeout", "3")
+    assert listed.returncode == 0, listed.stderr
+    assert set(listed.stdout.split()) == {"hexa1", "hexa2"}
+
+    for gait in ("tetrapod", "wave", "tripod"):
+        reply = gaitd("cmd", "gait", gait, "--robot", "hexa1", *both)
+        assert reply.returncode == 0, reply.stderr
+        body = json.loads(reply.stdout)
+        assert body["ok"] is True and body["state"]["gait"] == gait
+        assert body["state"]["mode"] == "walk" and isinstance(body["tick"], int)
+        time.sleep(1.0)
+    moved = gaitd("cmd", "gait", "wave", "--robot", "hexa1", *both)
+    assert json.loads(moved.stdout)["state"]["gait"] == "wave"
+
+    untouched = gaitd("cmd", "status", "--robot", "hexa2", *both)
+    assert json.loads(untouched.stdout)["state"]["gait"] == "tripod"
+
+    refused = gaitd("cmd", "gait", "trott", "--robot", "hexa1", *both)
+    assert refused.returncode == 1
+    assert "unknown gait 'trott'; known: tripod, tetrapod, wave" in refused.stdout + refused.stderr
+    after = gaitd("cmd", "status", "--robot", "hexa1", *both)
+    assert json.loads(after.stdout)["state"]["gait"] == "wave"   # the refusal changed nothing
+
+    assert gaitd("cmd", "estop", "--robot", "hexa1", *both).returncode == 0
+    blocked = gaitd("cmd", "walk", "--robot", "hexa1", *both)
+    assert blocked.returncode == 1 and "clear" in blocked.stdout + blocked.stderr
+    assert gaitd("cmd", "clear", "--robot", "hexa1", *both).returncode == 0
+
+    watched = gaitd("watch", "--once", "--robot", "hexa2", "--connect", two.endpoint)
+    assert watched.returncode == 0, watched.stderr
+    assert "hexa2" in watched.stdout and "tripod" in watched.stdout
