@@ -2,12 +2,15 @@
 
 Shows liveliness (and every time it went and came back), mode, gait, the command in
 force, attitude, per-leg phase and support, loop statistics, faults and the last log
-lines. It reads (DESIGN §5 ``/tick`` field names; missing fields show as ``-``)::
+lines. It reads (DESIGN §5 ``/tick`` field names; missing fields show as ``-``; the
+fields may also sit at the top level instead of in the sub-object)::
 
-    status           {"tick", "mode", "gait", "command": {...}, "faults": [...]}
+    status           {"mode", "gait", "command": {"speed", "amplitude", "heading"},
+                      "faults": [...]}
+    telemetry/*      {"tick", ...}: the newest tick is shown
     telemetry/imu    {"attitude": {"roll", "pitch", "yaw" (rad), "stale"}}
-    telemetry/cpg    {"legs": {"name": [..], "phase": [rad], "support": [bool]}}
-    telemetry/loop   flat numbers or one level of nested numbers, e.g.
+    telemetry/cpg    {"legs": {"name" (or "leg"): [..], "phase": [rad], "support": [bool]}}
+    telemetry/loop   numbers, or one level of nested numbers, e.g.
                      {"rate_hz", "lateness_us": {"p50", "p99", "max"}, "overruns"}
     log              {"level", "message", "time" (s since the epoch)}
 """
@@ -33,6 +36,7 @@ from firmware_host.link.errors import LinkError
 from firmware_host.link.operator import OperatorLink, RobotView
 
 WATCHED_STREAMS = ("imu", "cpg", "loop")
+COMMAND_FIELDS = ("speed", "amplitude", "heading")
 _CLEAR = "\x1b[H\x1b[J"
 
 
@@ -107,7 +111,8 @@ def render(view: RobotView, now: float) -> str:
     """The text frame for ``view`` at ``now`` (``time.monotonic()`` s)."""
     status = view.status or {}
     lines = [_header(view, status, now)]
-    lines.append(f"{'command':<10}{_pairs(status.get('command'))}")
+    command = status.get("command") or {k: status[k] for k in COMMAND_FIELDS if k in status}
+    lines.append(f"{'command':<10}{_pairs(command)}")
     imu = view.telemetry.get("imu", {})
     attitude = imu.get("attitude", imu)
     angles = "  ".join(f"{a} {_num(attitude.get(a), '+.3f')}" for a in ("roll", "pitch", "yaw"))
@@ -129,13 +134,15 @@ def _header(view: RobotView, status: Mapping[str, Any], now: float) -> str:
     if not view.alive and view.events:
         state += f" {now - view.events[-1][1]:.1f} s"
     restarts = f"  (went away {gone}x)" if gone else ""
-    return (f"{view.robot}  {state}{restarts}  tick {status.get('tick', '-')}  "
+    ticks = [t["tick"] for t in view.telemetry.values() if isinstance(t.get("tick"), int)]
+    tick = max(ticks) if ticks else status.get("tick", "-")
+    return (f"{view.robot}  {state}{restarts}  tick {tick}  "
             f"mode {status.get('mode', '-')}  gait {status.get('gait', '-')}")
 
 
 def _legs(cpg: Mapping[str, Any]) -> list[str]:
     legs = cpg.get("legs", cpg)
-    names = legs.get("name") or []
+    names = legs.get("name") or legs.get("leg") or []
     if not names:
         return [f"{'legs':<10}-"]
     phase = legs.get("phase") or []

@@ -10,7 +10,9 @@ import pytest
 from linkrig import TestRobot, free_port
 
 from firmware_host.cli import main
+from firmware_host.link import RobotView
 from firmware_host.verbs.cmd import build_arguments
+from firmware_host.verbs.watch import render
 
 Capture = pytest.CaptureFixture[str]
 
@@ -116,3 +118,23 @@ def test_gaitd_cmd_as_a_process_exits_with_the_reply(robot: TestRobot) -> None:
     )
     assert result.returncode == 0, result.stderr
     assert json.loads(result.stdout)["state"]["mode"] == "stand"
+
+
+def test_watch_renders_the_flat_payloads_too() -> None:
+    view = RobotView("quadruped", alive=True, events=[("alive", 0.0)])
+    view.status = {"mode": "walk", "gait": "trot", "speed": 0.8, "amplitude": 1.0,
+                   "heading": 0.0, "faults": ["FL_knee silent"]}
+    view.telemetry = {
+        "imu": {"tick": 41, "roll": 0.1, "pitch": 0.0, "yaw": -0.2, "stale": True},
+        "cpg": {"tick": 42, "leg": ["FL", "RR", "FR", "RL"], "phase": [0.0, 7.0, 1.0, 2.0],
+                "support": [True, False, True, False]},
+        "loop": {"tick": 40, "ticks": 250, "lateness_p99_us": 310.5},
+    }
+    frame = render(view, now=1.0)
+    assert frame.splitlines()[0] == "quadruped  ALIVE  tick 42  mode walk  gait trot"
+    assert "command   speed 0.8  amplitude 1  heading 0" in frame
+    assert "attitude  roll +0.100  pitch +0.000  yaw -0.200 rad  (stale)" in frame
+    assert "phase        0.00   0.72   1.00   2.00" in frame  # wrapped to [0, 2π)
+    assert "support         #      .      #      ." in frame
+    assert "loop      ticks 250  lateness_p99_us 310.5" in frame
+    assert "faults    FL_knee silent" in frame
