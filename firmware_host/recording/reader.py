@@ -117,55 +117,69 @@ _LEG_FIELDS = ("phase", "amplitude", "offset", "feed", "support")
 
 
 class _TickColumns:
-    def __init__(self, layout: RecordLayout) -> None:
+    """``/tick`` messages gathered into preallocated arrays (doubled when full), so that
+    an hour of ticks takes a few hundred MB, not the tens of GB of Python lists."""
+
+    def __init__(self, layout: RecordLayout, capacity: int) -> None:
         self.layout = layout
-        self.rows: dict[str, list[Any]] = {k: [] for k in (
-            "tick", "t", "dt", "lateness_us", "mode", "gait", *_JOINT_FIELDS, *_LEG_FIELDS,
-            "attitude", "has_attitude", "stale", "command")}
-        self._command: Mapping[str, Any] | None = None
+        self.n = 0
+        j, n_legs, size = len(layout.joint_names), len(layout.leg_names), max(capacity, 16)
+        shapes: dict[str, tuple[tuple[int, ...], type]] = {
+            "tick": ((), np.int64), "t": ((), float), "dt": ((), float),
+            "lateness_us": ((), float), "target": ((j,), float), "measured": ((j,), float),
+            **dict.fromkeys(_LEG_FIELDS[:-1], ((n_legs,), float)),
+            "support": ((n_legs,), bool), "attitude": ((3,), float),
+            "has_attitude": ((), bool), "stale": ((), bool),
+        }
+        self.arrays: dict[str, npt.NDArray[Any]] = {
+            k: np.empty((size, *shape), dtype) for k, (shape, dtype) in shapes.items()}
+        self.mode: list[str] = []
+        self.gait: list[str] = []
+        self.command: list[Mapping[str, Any]] = []
 
     def add(self, msg: dict[str, Any]) -> None:
-        rows, joints, legs, att = self.rows, msg["joints"], msg["legs"], msg["attitude"]
+        joints, legs, att = msg["joints"], msg["legs"], msg["attitude"]
         for group, table, names in (("joints", joints, self.layout.joint_names),
                                     ("legs", legs, self.layout.leg_names)):
             for key in _JOINT_FIELDS if group == "joints" else _LEG_FIELDS:
                 if len(table[key]) != len(names):
                     raise RecordingError(f"tick {msg['tick']}: {group}.{key} has "
                                          f"{len(table[key])} values, the layout {len(names)}")
-        for key in ("tick", "t", "dt", "lateness_us", "mode", "gait"):
-            rows[key].append(msg[key])
-        rows["target"].append(joints["target"])
-        rows["measured"].append([np.nan if v is None else v for v in joints["measured"]])
-        for name in _LEG_FIELDS:
-            rows[name].append(legs[name])
+        if self.n == len(self.arrays["tick"]):
+            self.arrays = {k: np.concatenate((a, np.empty_like(a))) for k, a in
+                           self.arrays.items()}
+        i, a = self.n, self.arrays
+        measured = joints["measured"]
+        if None in measured:
+            measured = [np.nan if v is None else v for v in measured]
         present = att["roll"] is not None
-        rows["attitude"].append([att[k] for k in ("roll", "pitch", "yaw")] if present
-                                else [np.nan] * 3)
-        rows["has_attitude"].append(present)
-        rows["stale"].append(att["stale"])
+        try:
+            for key in ("tick", "t", "dt", "lateness_us"):
+                a[key][i] = msg[key]
+            a["target"][i] = joints["target"]
+            a["measured"][i] = measured
+            for name in _LEG_FIELDS:
+                a[name][i] = legs[name]
+            a["attitude"][i] = [att["roll"], att["pitch"], att["yaw"]] if present else np.nan
+        except (TypeError, ValueError) as err:
+            raise RecordingError(f"tick {msg['tick']}: a value is not a number ({err})") from err
+        a["has_attitude"][i] = present
+        a["stale"][i] = att["stale"]
+        self.mode.append(msg["mode"])
+        self.gait.append(msg["gait"])
         command = msg["command"]
-        if command != self._command:
-            self._command = command
-        rows["command"].append(self._command)
+        self.command.append(self.command[-1] if self.command and command == self.command[-1]
+                            else command)
+        self.n += 1
 
     def table(self) -> TickTable:
-        r = self.rows
-        j, n_legs = len(self.layout.joint_names), len(self.layout.leg_names)
-
-        def grid(key: str, width: int, dtype: type) -> Any:
-            return np.array(r[key], dtype=dtype).reshape(len(r["tick"]), width)
-
+        a = {k: v[: self.n] for k, v in self.arrays.items()}
         return TickTable(
-            tick=np.array(r["tick"], dtype=np.int64), t=np.array(r["t"], dtype=float),
-            dt=np.array(r["dt"], dtype=float),
-            lateness_us=np.array(r["lateness_us"], dtype=float),
-            mode=tuple(r["mode"]), gait=tuple(r["gait"]),
-            target=grid("target", j, float), measured=grid("measured", j, float),
-            phase=grid("phase", n_legs, float), amplitude=grid("amplitude", n_legs, float),
-            offset=grid("offset", n_legs, float), feed=grid("feed", n_legs, float),
-            support=grid("support", n_legs, bool), attitude=grid("attitude", 3, float),
-            has_attitude=np.array(r["has_attitude"], dtype=bool),
-            stale=np.array(r["stale"], dtype=bool), command=tuple(r["command"]),
+            tick=a["tick"], t=a["t"], dt=a["dt"], lateness_us=a["lateness_us"],
+            mode=tuple(self.mode), gait=tuple(self.gait), target=a["target"],
+            measured=a["measured"], phase=a["phase"], amplitude=a["amplitude"],
+            offset=a["offset"], feed=a["feed"], support=a["support"], attitude=a["attitude"],
+            has_attitude=a["has_attitude"], stale=a["stale"], command=tuple(self.command),
         )
 
 
@@ -190,9 +204,13 @@ def read_recording(path: str | Path) -> Recording:
 
 def _read(name: str, stream: Any) -> Recording:
     reader = make_reader(stream)
-    if reader.get_summary() is None:
+    summary = reader.get_summary()
+    if summary is None:
         raise RecordingError(f"{name}: the file has no summary; rebuild it with "
                              f"`gaitd log recover {name}`")
+    counts_by_id = summary.statistics.channel_message_counts if summary.statistics else {}
+    expected = sum(counts_by_id.get(cid, 0) for cid, channel in summary.channels.items()
+                   if channel.topic == "/tick")
     meta = next((m.metadata for m in reader.iter_metadata() if m.name == METADATA_NAME), None)
     if meta is None:
         raise RecordingError(f"{name}: no '{METADATA_NAME}' metadata: not a gaitd recording")
@@ -201,7 +219,7 @@ def _read(name: str, stream: Any) -> Recording:
     layout = RecordLayout(meta["robot_id"], tuple(json.loads(meta["joint_names"])),
                           tuple(json.loads(meta["leg_names"])))
     start_ns = int(meta["start_time_ns"])
-    ticks = _TickColumns(layout)
+    ticks = _TickColumns(layout, expected)
     commands: list[CommandRecord] = []
     statuses: list[StatusRecord] = []
     logs: list[LogRecord] = []

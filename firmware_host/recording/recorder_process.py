@@ -20,6 +20,7 @@ file sends only the second.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -154,7 +155,8 @@ def run(reader: Connection, report: Connection, config: SinkConfig) -> None:
     feed: FrameWriter | None = None
     try:
         sink = McapSink(config)
-        report.send({"ready": sink.files[0]})
+        with contextlib.suppress(BrokenPipeError):  # the loop side is gone: record anyway
+            report.send({"ready": sink.files[0]})
         feed = FrameWriter(sink, config)
         feed.log("info", f"recording robot {config.layout.robot_id} with gaitd "
                  f"{config.software_version}")
@@ -175,5 +177,6 @@ def run(reader: Connection, report: Connection, config: SinkConfig) -> None:
         result.update(files=sink.files, counts=sink.counts)
     if feed is not None:
         result.update(recorded=feed.recorded, ticks=feed.ticks)
-    report.send(result)
+    with contextlib.suppress(BrokenPipeError):
+        report.send(result)
     report.close()

@@ -23,7 +23,9 @@ def _check_series(files: tuple[str, ...], ticks: int, toml: str) -> None:
     for index, name in enumerate(files):
         got = read_recording(name)
         assert got.file_index == index and got.description_toml == toml  # each stands alone
-        assert got.robot_id == "hexapod" and len(got.ticks) > 0
+        assert got.robot_id == "hexapod"
+        # the last file may hold only the closing log if the run ended as a file did
+        assert len(got.ticks) > 0 or index == len(files) - 1
         seen += got.ticks.tick.tolist()
     assert seen == list(range(ticks))
 
