@@ -1,0 +1,127 @@
+"""Closed-loop episodes in the physics twin: a whole population per controller call.
+
+:func:`run_episodes` is what the tuner (§4.2, §5.2) and the paper experiments call. It
+builds the robot's layout and gait presets (:mod:`controllers.layout`,
+:mod:`controllers.gaits`), its twin (:mod:`sim_stub.twin`) on the requested ground, and
+runs ``batch`` individuals in lock-step for ``duration`` seconds:
+
+    per control tick (the shipped descriptions' rates: hexapod 50 Hz, quadruped 250 Hz)
+      attitude (batch, 3) from each twin's trunk  →  ONE batched Locomotion.step
+      →  joint targets (and velocity feed-forward)  →  all twins step 1/rate s
+
+Every individual starts at rest on the ground in the gait's stand pose, at the origin,
+facing +x, walking the gait from the first tick (its amplitudes rise through the CPG
+filters of Eq. 1). With ``feedback`` the controller gets each twin's attitude (Eq. 11–13);
+``gains`` arrays of shape (batch,) give each individual its own k_p, k_r, k_y, and None
+uses the preset's gains. There is no wall clock and no randomness besides ``seed``, which
+draws the rough ground (and changes nothing on flat or slope ground), so a call is
+deterministic. The Matsuoka baseline is not available yet (``controllers/matsuoka.py``
+belongs to the tuning work); asking for it raises NotImplementedError.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from controllers.gaits import gaits_for
+from controllers.layout import RobotLayout, hexapod_layout, quadruped_layout
+from controllers.locomotion import Command, FeedbackGains, Locomotion
+from sim_stub.geometry import LegJoints, build_legs
+from sim_stub.twin.batch import TwinBatch
+from sim_stub.twin.model import TIMESTEP, TwinModel, build_twin
+
+FloatArray = npt.NDArray[np.float64]
+Robot = Literal["hexapod", "quadruped"]
+
+CONTROL_RATE_HZ: dict[str, float] = {"hexapod": 50.0, "quadruped": 250.0}
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """What a batch of episodes did, sampled once per control tick.
+
+    ``times`` (T,) [s] is the end of each tick; ``pitch``, ``roll``, ``yaw`` (batch, T)
+    [rad] are the trunk's Z-Y-X attitude as the IMU reports it (pitch > 0 nose down, yaw
+    wrapped to (−π, π]); ``x``, ``y`` (batch, T) [m] its position; ``forward_speed``
+    (batch,) [m/s] the distance made good along the start heading (+x) over the whole
+    episode; ``fell`` (batch,) whether the robot fell at any time.
+    """
+
+    times: FloatArray
+    pitch: FloatArray
+    roll: FloatArray
+    yaw: FloatArray
+    x: FloatArray
+    y: FloatArray
+    forward_speed: FloatArray
+    fell: npt.NDArray[np.bool_]
+
+
+def layout_of(robot: Robot) -> RobotLayout:
+    """The shipped layout of ``robot``."""
+    if robot == "hexapod":
+        return hexapod_layout()
+    if robot == "quadruped":
+        return quadruped_layout()
+    raise ValueError(f"unknown robot {robot!r}; known: hexapod, quadruped")
+
+
+def twin_of(robot: Robot, layout: RobotLayout, terrain: str = "flat", seed: int = 0) -> TwinModel:
+    """The twin of ``layout``: its legs, joint ranges and neutral poses."""
+    index = {j.name: i for i, j in enumerate(layout.joints)}
+    legs = []
+    for leg in layout.legs:
+        by_role = {j.role: (index[j.name], j) for j in layout.joints if j.leg == leg.name}
+        roles = [r for r in ("thigh", "knee", "ankle") if r in by_role]
+        if "knee" not in by_role:
+            raise ValueError(f"leg {leg.name!r} needs a knee joint for the twin")
+        legs.append(LegJoints(
+            name=leg.name, side=leg.side, position=leg.position,
+            thigh=by_role["thigh"][0], knee=by_role["knee"][0],
+            ankle=by_role["ankle"][0] if "ankle" in by_role else None,
+            neutral=tuple(by_role[r][1].neutral for r in roles),
+            direction=tuple(by_role[r][1].direction for r in roles),
+        ))
+    limits = {i: (j.lower, j.upper) for i, j in enumerate(layout.joints)}
+    return build_twin(robot, build_legs(robot, legs), limits, len(layout.joints),
+                      terrain=terrain, seed=seed)
+
+
+def run_episodes(robot: Robot, gait: str, gains: FeedbackGains | None, batch: int,  # noqa: PLR0917
+                 duration: float, seed: int = 0, terrain: str = "flat", feedback: bool = True,
+                 controller: Literal["gdcpg", "matsuoka"] = "gdcpg") -> EpisodeResult:
+    """Run ``batch`` closed-loop episodes of ``duration`` [s] (module docstring)."""
+    layout = layout_of(robot)
+    if controller == "matsuoka":
+        raise NotImplementedError("the Matsuoka-CPG baseline (controllers/matsuoka.py) is "
+                                  "not available yet")
+    if controller != "gdcpg":
+        raise ValueError(f"unknown controller {controller!r}; known: gdcpg, matsuoka")
+    if not isinstance(batch, int) or isinstance(batch, bool) or batch < 1:
+        raise ValueError(f"batch must be a positive integer, got {batch!r}")
+    rate = CONTROL_RATE_HZ[robot]
+    ticks = round(duration * rate) if isinstance(duration, int | float) else 0
+    if not ticks > 0:
+        raise ValueError(f"duration must cover at least one control tick (1/{rate:g} s), "
+                         f"got {duration!r}")
+    loco = Locomotion(layout, gaits_for(layout), batch=batch, gains=gains, gait=gait)
+    sims = TwinBatch(twin_of(robot, layout, terrain, seed), batch)
+    command = Command(gait)
+    dt = 1.0 / rate
+    substeps = round(dt / TIMESTEP)
+    sims.reset(loco.stand_pose())
+    pitch, roll, yaw = (np.empty((batch, ticks)) for _ in range(3))
+    x, y = np.empty((batch, ticks)), np.empty((batch, ticks))
+    att = sims.attitude
+    for k in range(ticks):
+        targets = loco.step(dt, command, att if feedback else None)
+        sims.step(substeps, targets.position, targets.velocity)
+        att, where = sims.attitude, sims.position
+        roll[:, k], pitch[:, k], yaw[:, k] = att.T
+        x[:, k], y[:, k] = where[:, 0], where[:, 1]
+    times = np.arange(1, ticks + 1, dtype=np.float64) * dt
+    return EpisodeResult(times, pitch, roll, yaw, x, y, x[:, -1] / times[-1], sims.fell)
