@@ -3,10 +3,11 @@
 The values are a deterministic function of the tick number, so a test can compare what
 it fed with what the file holds, exactly. As a script it plays the service that dies:
 
-    python recording_driver.py TARGET ROBOT SECONDS RATE_HZ
+    python recording_driver.py TARGET ROBOT SECONDS RATE_HZ group|self
 
 feeds a recording at RATE_HZ for SECONDS, prints how many ticks the recorder accepted,
-then SIGKILLs its own process group (itself and the recorder process) mid-run.
+then SIGKILLs, mid-run, its whole process group (itself and the recorder: a power cut)
+or only itself (the service crashed, the recorder outlives it).
 """
 
 from __future__ import annotations
@@ -109,13 +110,16 @@ class SyntheticLoop:
 
 
 def main(argv: list[str]) -> None:
-    target, robot, seconds, rate = argv[0], argv[1], float(argv[2]), float(argv[3])
+    target, robot, victims = argv[0], argv[1], argv[4]
+    seconds, rate = float(argv[2]), float(argv[3])
     layout, toml = robot_layout(robot)
     rec = Recorder.start(Path(target), layout, toml, SOFTWARE)
     loop = SyntheticLoop(layout, GAITS[robot], rate)
     accepted = loop.run(rec, int(seconds * rate))
     print(accepted, flush=True)
-    os.killpg(os.getpgrp(), signal.SIGKILL)
+    if victims == "group":
+        os.killpg(os.getpgrp(), signal.SIGKILL)
+    os.kill(os.getpid(), signal.SIGKILL)
 
 
 if __name__ == "__main__":

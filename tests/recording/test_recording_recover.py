@@ -10,6 +10,7 @@ import signal
 import struct
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -29,7 +30,8 @@ def test_sigkill_mid_run_then_recover_keeps_99_percent_of_the_ticks(
     torn = tmp_path / "killed.mcap"
     # the driver plays the service at 500 Hz for 10 s (the run), then SIGKILLs
     # itself and its recorder together (its process group), as a power cut would
-    run = subprocess.run([sys.executable, str(DRIVER), str(torn), "hexapod", "10", "500"],
+    run = subprocess.run([sys.executable, str(DRIVER), str(torn), "hexapod", "10", "500",
+                          "group"],
                          capture_output=True, text=True, timeout=120, start_new_session=True,
                          check=False)
     assert run.returncode == -signal.SIGKILL, run.stderr
@@ -44,6 +46,21 @@ def test_sigkill_mid_run_then_recover_keeps_99_percent_of_the_ticks(
     ticks = read_recording(out).ticks
     assert len(ticks) >= 0.99 * written, f"{len(ticks)} of {written}"
     assert ticks.tick.tolist() == list(range(len(ticks)))  # a clean prefix, no hole
+
+
+def test_a_killed_service_leaves_its_recorder_to_finish_the_file(tmp_path: Path) -> None:
+    path = tmp_path / "orphan.mcap"
+    run = subprocess.run([sys.executable, str(DRIVER), str(path), "quadruped", "1", "250",
+                          "self"], capture_output=True, text=True, timeout=120,
+                         start_new_session=True, check=False)
+    assert run.returncode == -signal.SIGKILL, run.stderr
+    written = int(run.stdout.split()[0])
+    deadline = time.monotonic() + 20.0
+    while is_torn(path) and time.monotonic() < deadline:  # end of file on its pipe
+        time.sleep(0.05)
+    got = read_recording(path)
+    assert len(got.ticks) == written == 250
+    assert "recording closed" not in " ".join(log.message for log in got.logs)
 
 
 def test_truncation_anywhere_recovers_a_valid_prefix(recorded: dict[str, Recorded],
