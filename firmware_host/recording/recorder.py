@@ -4,7 +4,7 @@
 
     layout = RecordLayout(robot_id, joint_names, leg_names)        # fixed for a run
     rec = Recorder.start(directory_or_path, layout, description_toml, software_version)
-    rec.tick(...)            # once per control tick; False = dropped (counted)
+    rec.tick(tick, t, dt=..., ...)  # once per control tick; False = dropped (counted)
     rec.command(t, verb, args, reply); rec.status(t, status); rec.log(t, level, name, text)
     rec.dropped; rec.error   # counters and the recorder's error for telemetry
     summary = rec.close()    # finishes the files; idempotent
@@ -15,8 +15,9 @@ compact frame (``records.py``) to a pipe of :data:`PIPE_BYTES`, read by a separa
 the control process stalls it for milliseconds at each chunk close). A record the pipe
 cannot take (recorder behind, or gone after a disk error) is dropped and counted: the
 count rides in the next tick record, so the file's ``/log`` says where records are
-missing, and the summary gives the totals. Only :meth:`Recorder.close` may block, for at
-most its ``timeout``.
+missing, and the summary gives the totals. Only the two ends block, before and after
+the loop: :meth:`Recorder.start` until the recorder has its first file open (at most
+:data:`READY_TIMEOUT_S`), :meth:`Recorder.close` for at most its ``timeout``.
 """
 
 from __future__ import annotations
@@ -102,8 +103,11 @@ class Recorder:
               description_toml: str, software_version: str, *,
               rotate_bytes: int = 256 << 20, rotate_seconds: float = 1800.0,
               chunk_size: int = 64 << 10) -> Recorder:
-        """Spawn the recorder process and return at once (it opens its first file while
-        the loop starts). ``directory_or_path``: a ``.mcap`` file, or a directory for
+        """Spawn the recorder process and return once it has opened its first file, or
+        failed to (then :attr:`error` says why and every record is dropped and counted;
+        nothing is raised, the robot can walk without a recording). A recorder that is
+        not up after :data:`READY_TIMEOUT_S` keeps starting while the loop runs (the pipe
+        holds its records meanwhile). ``directory_or_path``: a ``.mcap`` file, or a directory for
         files named ``<robot>_<UTC start>.mcap``; a new file is begun after
         ``rotate_bytes`` bytes or ``rotate_seconds`` seconds; ``chunk_size`` [bytes]
         caps an MCAP chunk (a chunk also closes 25 ms after it opened). Loop time 0

@@ -5,8 +5,10 @@ method (the service holds Zenoh's Rust threads; forking it is unsafe, reference 
 It owns all the slow work the control loop must never wait on: JSON encoding, ZSTD
 chunk compression, file writes, fsync, rotation.
 
-It ends when the pipe reaches end of file (the loop closed the recording, or the control
-process died), or on SIGTERM; both finish the file properly. SIGINT is ignored: Ctrl-C
+It runs at normal priority even when spawned by a SCHED_FIFO thread (the loop must
+keep the real-time priority to itself, reference §4). It ends when the pipe reaches end
+of file (the loop closed the recording, or the control process died), or on SIGTERM;
+both finish the file properly. SIGINT is ignored: Ctrl-C
 reaches the whole process group, and the service decides when recording ends. SIGXFSZ is
 ignored so that a file-size limit fails the write (``EFBIG``) instead of killing the
 process. A write error (disk full, unwritable directory) is reported to the loop side and
@@ -146,6 +148,8 @@ def _pump(fd: int, feed: FrameWriter) -> None:
 
 def run(reader: Connection, report: Connection, config: SinkConfig) -> None:
     """Process entry point: record until the loop closes the pipe, then report."""
+    if os.sched_getscheduler(0) != os.SCHED_OTHER:  # inherited from a real-time parent
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _Termination.request)

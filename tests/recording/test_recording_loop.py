@@ -6,6 +6,9 @@ from __future__ import annotations
 import os
 import resource
 import signal
+import subprocess
+import sys
+import textwrap
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -198,3 +201,26 @@ def test_a_killed_recorder_is_reported_and_the_loop_goes_on(start_recorder: Star
     summary = rec.close()
     assert summary.error == rec.error
     assert summary.sent == 100 + loop.event_count(0, 100)
+
+
+def test_the_recorder_does_not_inherit_real_time_priority(tmp_path: Path) -> None:
+    # a service whose loop thread runs SCHED_FIFO, starting its recorder
+    script = textwrap.dedent(f"""
+        import os, sys
+        sys.path.insert(0, {str(Path(__file__).parent)!r})
+        from recording_driver import SOFTWARE, robot_layout
+        from firmware_host.recording.recorder import Recorder
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+        except PermissionError:
+            print("no permission"); raise SystemExit
+        layout, toml = robot_layout("quadruped")
+        rec = Recorder.start({str(tmp_path / "rt.mcap")!r}, layout, toml, SOFTWARE)
+        print(os.sched_getscheduler(rec.pid) == os.SCHED_OTHER, rec.close().error)
+    """)
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         timeout=120, check=False)
+    assert run.returncode == 0, run.stderr
+    if run.stdout.strip() == "no permission":
+        pytest.skip("SCHED_FIFO not permitted here")
+    assert run.stdout.split() == ["True", "None"]
