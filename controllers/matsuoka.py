@@ -201,8 +201,11 @@ class Matsuoka:
                                      m10 * err_c + m11 * self._off_rate)
 
     # ------------------------------------------------------------------ the tick
-    def step(self, dt: float, command: Command, attitude: Attitude | None) -> JointTargets:
-        """Advance by ``dt`` [s] under ``command``; ``attitude`` is ignored (no feedback)."""
+    def step(self, dt: float, command: Command,
+             attitude: Attitude | FloatArray | None) -> JointTargets:
+        """Advance by ``dt`` [s] under ``command``; ``attitude`` (one :class:`Attitude` or
+        a (batch, 3) array, as :meth:`Locomotion.step <controllers.locomotion.Locomotion.
+        step>` takes) is ignored: the baseline has no feedback."""
         if not (isinstance(dt, int | float) and math.isfinite(dt) and dt >= 0.0):
             raise ValueError(f"dt must be a finite number ≥ 0 [s], got {dt!r}")
         if command is not self._command:

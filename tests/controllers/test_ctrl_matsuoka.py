@@ -99,7 +99,7 @@ def test_rows_agree_targets_stay_in_limits_and_runs_repeat_bit_for_bit() -> None
     command = Command("tripod", amplitude=2.0, speed=3.0)
     lower, upper = HEX.joint_array("lower"), HEX.joint_array("upper")
     for k in range(600):
-        attitude = Attitude(0.1, -0.1, 0.3) if k % 2 else None  # ignored: no feedback
+        attitude = Attitude(0.1, -0.1, 0.3) if k % 2 else np.full((3, 3), 0.2)  # ignored
         a, b = one.step(DT, command, attitude), two.step(DT, command, None)
         assert a.position.shape == a.velocity.shape == (3, len(HEX.joints))
         assert np.array_equal(a.position, b.position)
