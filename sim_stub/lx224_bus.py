@@ -27,6 +27,7 @@ Free of globals: several buses, and buses in other processes, run side by side.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import heapq
 import json
 import os
@@ -42,7 +43,7 @@ from pathlib import Path
 from types import TracebackType
 
 from drivers.lx224.protocol import CENTER_UNITS, Message, answers, decode_request, encode_reply
-from drivers.lx224.wire import parse_frames
+from drivers.lx224.wire import BROADCAST_ID, parse_frames
 from sim_stub.lx224_faults import (
     Absent,
     BadChecksum,
@@ -56,6 +57,7 @@ from sim_stub.lx224_faults import (
 from sim_stub.lx224_servo import Eeprom, ServoFaults, SimServo
 
 BITS_PER_BYTE = 10
+_PR_SET_TIMERSLACK = 29  # linux/prctl.h
 
 
 @dataclass
@@ -237,6 +239,7 @@ class SimServoBus:
     # -- the serving thread ---------------------------------------------------------------
 
     def _serve(self) -> None:
+        _tight_timers()
         while not self._stop:
             with self._lock:
                 due = self._deliveries[0][0] if self._deliveries else None
@@ -278,7 +281,8 @@ class SimServoBus:
         start = max(now, self._host_free_at)
         end = start + len(data) * bt
         self._host_free_at = end
-        self._replies = [r for r in self._replies if r.end > start - 1.0]
+        # Host bytes only move forward in time: a reply over before this chunk can't collide.
+        self._replies = [r for r in self._replies if r.end > start]
         heard = bytearray(data)
         for reply in self._replies:
             if reply.start < end and reply.end > start:
@@ -307,8 +311,11 @@ class SimServoBus:
         """Let every servo addressed by ``msg`` (ending on the wire at ``t``) act on it."""
         streams: list[tuple[float, bytes]] = []
         saved = False
+        broadcast = msg.servo_id == BROADCAST_ID
         for slot, servo in enumerate(self._servos):
-            if not servo.hears(msg.servo_id, t):
+            if not (broadcast or servo.eeprom.servo_id == msg.servo_id) or not servo.hears(
+                msg.servo_id, t
+            ):
                 continue
             values, changed = servo.execute(msg, t)
             saved = saved or changed
@@ -371,6 +378,13 @@ class SimServoBus:
         tmp = self._eeprom_path.with_suffix(".tmp")
         tmp.write_text(text)
         tmp.replace(self._eeprom_path)
+
+
+def _tight_timers() -> None:
+    """Ask Linux for 1 ns timer slack on this thread instead of 50 µs, so that replies are
+    handed over when their last byte leaves the wire; a no-op where unsupported."""
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None).prctl(_PR_SET_TIMERSLACK, 1, 0, 0, 0)
 
 
 def _probability(p: float) -> float:

@@ -181,25 +181,26 @@ class SimServo:
         self.motor_mode = 0
 
     def _read(self, command: Command, t: float) -> tuple[int, ...]:
-        e = self.eeprom
         if command is Command.POS_READ:
             return (max(-32768, min(32767, round(self._motion.at(t) - self.offset))),)
-        table: dict[Command, tuple[int, ...]] = {
-            Command.MOVE_TIME_READ: self.last_move,
-            Command.MOVE_TIME_WAIT_READ: self._wait_move or (0, 0),
-            Command.ID_READ: (e.servo_id,),
-            Command.ANGLE_OFFSET_READ: (self.offset,),
-            Command.ANGLE_LIMIT_READ: (e.angle_min, e.angle_max),
-            Command.VIN_LIMIT_READ: (e.vin_min_mv, e.vin_max_mv),
-            Command.TEMP_MAX_LIMIT_READ: (e.temp_max_c,),
-            Command.TEMP_READ: (max(0, min(255, self.temperature_c)),),
-            Command.VIN_READ: (max(0, min(65535, self.vin_mv)),),
-            Command.OR_MOTOR_MODE_READ: (self.motor_mode, 0, self.motor_speed),
-            Command.LOAD_OR_UNLOAD_READ: (int(self.loaded),),
-            Command.LED_CTRL_READ: (e.led_off,),
-            Command.LED_ERROR_READ: (e.led_error_mask,),
-        }
-        return table[command]
+        return _READS[command](self)
+
+
+_READS: dict[Command, Callable[[SimServo], tuple[int, ...]]] = {
+    Command.MOVE_TIME_READ: lambda s: s.last_move,
+    Command.MOVE_TIME_WAIT_READ: lambda s: s._wait_move or (0, 0),
+    Command.ID_READ: lambda s: (s.eeprom.servo_id,),
+    Command.ANGLE_OFFSET_READ: lambda s: (s.offset,),
+    Command.ANGLE_LIMIT_READ: lambda s: (s.eeprom.angle_min, s.eeprom.angle_max),
+    Command.VIN_LIMIT_READ: lambda s: (s.eeprom.vin_min_mv, s.eeprom.vin_max_mv),
+    Command.TEMP_MAX_LIMIT_READ: lambda s: (s.eeprom.temp_max_c,),
+    Command.TEMP_READ: lambda s: (max(0, min(255, s.temperature_c)),),
+    Command.VIN_READ: lambda s: (max(0, min(65535, s.vin_mv)),),
+    Command.OR_MOTOR_MODE_READ: lambda s: (s.motor_mode, 0, s.motor_speed),
+    Command.LOAD_OR_UNLOAD_READ: lambda s: (int(s.loaded),),
+    Command.LED_CTRL_READ: lambda s: (s.eeprom.led_off,),
+    Command.LED_ERROR_READ: lambda s: (s.eeprom.led_error_mask,),
+}
 
 
 def _move_time_write(s: SimServo, v: tuple[int, ...], t: float) -> bool:

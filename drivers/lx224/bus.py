@@ -45,6 +45,8 @@ from drivers.lx224.protocol import Command, decode_reply, encode_request, reply_
 from drivers.lx224.timing import RateReport, byte_time, sustainable_rate
 from drivers.lx224.wire import parse_frames
 
+DEFAULT_REPLY_LATENCY_S = 3e-4  # servo latency + host turnaround per read (unmeasured, §3)
+DEFAULT_REPLY_TIMEOUT_S = 3e-3  # covers a USB adapter with its latency timer at 1 ms
 _READS = (Command.POS_READ, Command.VIN_READ, Command.TEMP_READ)
 _PLAUSIBLE_UNITS = (-250, 1250)  # POS_READ is signed and may stray outside 0..1000 (§2)
 
@@ -92,8 +94,8 @@ class LX224Bus:
         tick_period: float = 0.01,
         telemetry_every: int = 10,
         move_time: float | None = None,
-        reply_latency: float = 3e-4,
-        reply_timeout: float = 3e-3,
+        reply_latency: float = DEFAULT_REPLY_LATENCY_S,
+        reply_timeout: float = DEFAULT_REPLY_TIMEOUT_S,
         miss_limit: int = 2,
         vin_range_mv: tuple[float, float] = (9000.0, 12600.0),
         max_temperature_c: float = 75.0,
@@ -402,7 +404,7 @@ class LX224Bus:
             request = self._requests[command][index]
             earliest = start + (len(out) + len(request) + self._reply_bytes[command]) * self._bt
             expected = earliest + self.reply_latency
-            if expected + self.reply_latency <= self._tick_end:
+            if expected <= self._tick_end + 1e-9:  # latency allowance includes turnaround
                 out += request
                 self._advance(index, command)
                 self._pending = _Pending(

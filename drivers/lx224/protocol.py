@@ -21,6 +21,7 @@ import math
 import struct
 from dataclasses import dataclass
 from enum import IntEnum
+from functools import cached_property
 
 from drivers.lx224.wire import BROADCAST_ID, MAX_SERVO_ID, Frame
 
@@ -84,14 +85,14 @@ class Layout:
     fields: tuple[Field, ...] = ()
     ordered: bool = False
 
+    @cached_property
+    def _struct(self) -> struct.Struct:
+        return struct.Struct("<" + "".join(f.code for f in self.fields))
+
     @property
     def length(self) -> int:
         """The Length byte of a frame with this layout."""
-        return struct.calcsize("<" + self.codes) + 3
-
-    @property
-    def codes(self) -> str:
-        return "".join(f.code for f in self.fields)
+        return self._struct.size + 3
 
     def pack(self, values: tuple[int, ...]) -> bytes:
         if len(values) != len(self.fields):
@@ -102,10 +103,10 @@ class Layout:
                 raise ValueError(f"{f.name} = {v!r} outside {f.lo}..{f.hi}")
         if self.ordered and not values[0] < values[1]:
             raise ValueError(f"{self.fields[0].name} must be below {self.fields[1].name}: {values}")
-        return struct.pack("<" + self.codes, *values)
+        return self._struct.pack(*values)
 
     def unpack(self, params: bytes) -> tuple[int, ...]:
-        return tuple(struct.unpack("<" + self.codes, params))
+        return tuple(self._struct.unpack(params))
 
 
 _POS = Field("position", "H", 0, POSITION_MAX)

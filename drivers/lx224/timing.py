@@ -3,8 +3,9 @@
 8N1 framing puts 10 bits on the wire per byte, so one byte lasts ``10 / baud`` seconds
 (86.8 µs at 115200). A MOVE_TIME_WRITE is 10 bytes; a POS_READ request 6 bytes and its
 reply 8. Reads are strictly one round trip at a time, so each costs its bytes plus the
-servo's reply latency and the host's turnaround (``reply_latency``); a read is scheduled
-only when its reply is expected to be in, turnaround included, before the next tick.
+servo's reply latency and the host's turnaround (``reply_latency``); the tick's write batch
+costs one turnaround too (the host's time from the tick to its first byte). A read is
+scheduled only when its reply is expected to be in before the next tick.
 """
 
 from __future__ import annotations
@@ -65,9 +66,9 @@ def sustainable_rate(
     write_s = n_servos * MOVE_BYTES * bt
     read_wire = (READ_REQUEST_BYTES + READ_REPLY_BYTES) * bt
     read_s = read_wire + reply_latency
-    spare = tick_period - write_s
+    spare = tick_period - write_s - reply_latency
     reads = max(0, math.floor(spare / read_s + 1e-9))
-    full = write_s + n_servos * read_s
+    full = write_s + reply_latency + n_servos * read_s
     return RateReport(
         n_servos=n_servos,
         tick_period=tick_period,

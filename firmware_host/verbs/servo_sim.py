@@ -1,8 +1,9 @@
 """``gaitd servo sim``: simulated LX-224HV servos on pseudo-terminals, until Ctrl-C.
 
 Prints each bus's tty path (one JSON object with ``--json``) so a person, a test or a
-benchmark can point ``gaitd servo ...`` or the driver at it. With ``--eeprom`` the servos'
-saved values persist across runs (one JSON file per bus).
+benchmark can point ``gaitd servo ...`` or the driver at it. SIGUSR1 prints each bus's
+counters (collisions, …) as one JSON line, and so does stopping (key ``stopped``). With
+``--eeprom`` the servos' saved values persist across runs (one JSON file per bus).
 """
 
 from __future__ import annotations
@@ -46,12 +47,16 @@ def run(args: argparse.Namespace) -> int:
         print("gaitd servo sim: need 1 <= buses <= count and IDs within 0..253")
         return 2
     groups = _split(list(range(args.first_id, args.first_id + args.count)), args.buses)
-    stop = threading.Event()
+    stop, wake = threading.Event(), threading.Event()
 
     def on_signal(signum: int, frame: FrameType | None) -> None:
-        stop.set()
+        if signum != signal.SIGUSR1:
+            stop.set()
+        wake.set()
 
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    previous = {
+        s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGUSR1)
+    }
     sims: list[SimServoBus] = []
     try:
         for k, ids in enumerate(groups):
@@ -66,8 +71,13 @@ def run(args: argparse.Namespace) -> int:
                 ids = [x.servo_id for x in s.servos]
                 print(f"bus {k}: {s.port}  servos {_ranges(ids)}", flush=True)
             print("serving; Ctrl-C to stop", flush=True)
-        while not stop.wait(0.5):
-            pass
+        while True:
+            wake.wait()
+            wake.clear()
+            key = "stopped" if stop.is_set() else "counters"
+            print(json.dumps({key: [_counters(s) for s in sims]}), flush=True)
+            if stop.is_set():
+                break
     except ValueError as err:
         print(f"gaitd servo sim: {err}")
         return 2
@@ -77,6 +87,16 @@ def run(args: argparse.Namespace) -> int:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
     return 0
+
+
+def _counters(sim: SimServoBus) -> dict[str, object]:
+    return {
+        "port": sim.port,
+        "collisions": sim.collisions,
+        "reply_clashes": sim.reply_clashes,
+        "frames_heard": sim.frames_heard,
+        "replies_sent": sim.replies_sent,
+    }
 
 
 def _ranges(ids: list[int]) -> str:

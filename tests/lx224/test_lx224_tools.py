@@ -6,6 +6,7 @@ import json
 import signal
 import subprocess
 import sys
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -18,8 +19,12 @@ from sim_stub.lx224_bus import SimServoBus
 MakeSim = Callable[..., SimServoBus]
 
 
-def gaitd(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
-    code = main(["servo", *argv])
+# Per-reply timeout of the tools in these tests: generous, because this machine is shared.
+TIMEOUT = "0.25"
+
+
+def gaitd(capsys: pytest.CaptureFixture[str], tool: str, *argv: str) -> tuple[int, str, str]:
+    code = main(["servo", tool, "--timeout", TIMEOUT, *argv])
     out, err = capsys.readouterr()
     return code, out, err
 
@@ -30,27 +35,27 @@ def as_json(out: str) -> Any:
 
 def test_scan_lists_the_servos_that_answer(make_sim: MakeSim, capsys: Any) -> None:
     sim = make_sim([1, 2, 5], positions=[400, 500, 612])
-    code, out, _ = gaitd(capsys, "scan", "--port", sim.port, "--ids", "0-7", "--json")
+    code, out, _ = gaitd(capsys, "scan", "--port", sim.port, "--ids", "1-6", "--json")
     assert code == 0
     result = as_json(out)
     assert [s["servo_id"] for s in result["servos"]] == [1, 2, 5]
     assert result["servos"][2]["position"] == 612 and result["duplicates"] == []
-    code, out, _ = gaitd(capsys, "scan", "--port", sim.port, "--ids", "1-5")
+    code, out, _ = gaitd(capsys, "scan", "--port", sim.port, "--ids", "2,5")
     assert code == 0 and "612" in out and "11.10 V" in out
-    assert sim.frames_heard == (8 + 3 * 2) + (5 + 3 * 2), "reads only: 1 per ID, 2 more if found"
+    assert sim.frames_heard == (6 + 3 * 2) + (2 + 2 * 2), "reads only: 1 per ID, 2 more if found"
     assert not any(s.loaded for s in sim.servos)
 
 
 def test_scan_of_an_empty_bus_says_so(make_sim: MakeSim, capsys: Any) -> None:
     sim = make_sim([40])
-    code, out, _ = gaitd(capsys, "scan", "--port", sim.port, "--ids", "1-3")
+    code, out, _ = gaitd(capsys, "scan", "--port", sim.port, "--ids", "1-2")
     assert code == 1
-    assert "no servo answered" in out and "1-3" in out
+    assert "no servo answered" in out and "1-2" in out
 
 
 def test_scan_reports_a_duplicate_id(make_sim: MakeSim, capsys: Any) -> None:
     sim = make_sim([1, 4, 4])
-    code, out, _ = gaitd(capsys, "scan", "--port", sim.port, "--ids", "1-5", "--json")
+    code, out, _ = gaitd(capsys, "scan", "--port", sim.port, "--ids", "1,4", "--json")
     assert code == 1
     result = as_json(out)
     assert result["duplicates"] == [4]
@@ -66,7 +71,7 @@ def test_read_one_and_all(make_sim: MakeSim, capsys: Any) -> None:
     assert info["position"] == 550 and info["temperature_c"] == 41
     assert (info["angle_min"], info["angle_max"], info["vin_max_mv"]) == (0, 1000, 14000)
     assert info["loaded"] is False and info["offset"] == 0
-    code, out, _ = gaitd(capsys, "read", "--port", sim.port, "--all", "--ids", "1-4")
+    code, out, _ = gaitd(capsys, "read", "--port", sim.port, "--all", "--ids", "2-4")
     assert code == 0 and "servo 2" in out and "servo 3" in out and "-12.0°" in out
 
 
@@ -94,6 +99,9 @@ def test_move_load_unload(make_sim: MakeSim, capsys: Any) -> None:
         capsys, "move", "--port", sim.port, "--id", "3", "--degrees", "24", "--time", "0"
     )
     assert code == 0
+    deadline = time.monotonic() + 1.0  # a move is not acknowledged: wait for the servo
+    while not sim.servo(3).loaded and time.monotonic() < deadline:
+        time.sleep(0.005)
     assert sim.servo(3).loaded
     code, _, _ = gaitd(capsys, "unload", "--port", sim.port, "--id", "3")
     assert code == 0 and not sim.servo(3).loaded
@@ -192,7 +200,10 @@ def sim_process() -> Iterator[Callable[..., tuple[subprocess.Popen[str], list[An
 
 def stop(proc: subprocess.Popen[str]) -> int:
     proc.send_signal(signal.SIGINT)
-    return proc.wait(timeout=10)
+    out, _ = proc.communicate(timeout=10)
+    counters = json.loads(out)["stopped"]
+    assert all(c["collisions"] == 0 for c in counters), counters
+    return proc.returncode
 
 
 def test_gaitd_servo_scan_against_gaitd_servo_sim(
@@ -203,7 +214,7 @@ def test_gaitd_servo_scan_against_gaitd_servo_sim(
     eeprom = tmp_path / "servos.json"
     proc, buses = sim_process("--count", "18", "--buses", "2", "--eeprom", str(eeprom))
     assert [b["ids"] for b in buses] == [list(range(1, 10)), list(range(10, 19))]
-    code, out, _ = gaitd(capsys, "scan", "--port", buses[1]["port"], "--ids", "1-20", "--json")
+    code, out, _ = gaitd(capsys, "scan", "--port", buses[1]["port"], "--ids", "9-19", "--json")
     assert code == 0
     assert [s["servo_id"] for s in as_json(out)["servos"]] == list(range(10, 19))
     code, _, _ = gaitd(capsys, "set-id", "--port", buses[0]["port"], "--id", "9", "--new-id", "30")

@@ -1,0 +1,262 @@
+"""LX-224HV bus driver: sustained cycle rate against the wire-time limit and a lock-step baseline.
+
+For 18 servos on 1, 2 and 3 buses at 115200 baud (issue 3, reference §5), two cycles:
+
+- ``stream``: every servo's MOVE_TIME_WRITE plus one read per bus per tick (positions
+  round-robin), at the tick the driver claims for that (``sustainable_rate``);
+- ``full``: every servo written and every servo read each tick.
+
+The wire-time limit is the cycle's bytes at 86.8 µs per byte with zero latency (one bus,
+stream: 194 bytes ≈ 16.8 ms; full: 432 bytes ≈ 37.5 ms). A cycle counts as done only when
+its writes went out and its reads were answered. The lock-step baseline does the same work
+the way common Python servo libraries do: one ``write()`` per packet, then for each read
+write the request and block until its reply, bus after bus from one thread. CPU per tick
+is the driver's thread CPU time (``write`` plus the ``collect`` calls of ``serve_until``).
+
+The simulators run in a separate ``gaitd servo sim`` process (as a real bus is outside the
+host), which reports the collisions it saw when stopped.
+
+    python benchmarks/bench_lx224.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import tty
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import serial
+
+from drivers.lx224.bus import (
+    DEFAULT_REPLY_LATENCY_S,
+    LX224Bus,
+    serve_until,
+)
+from drivers.lx224.joints import ServoJoint
+from drivers.lx224.protocol import Command, encode_reply, encode_request
+from drivers.lx224.timing import READ_REPLY_BYTES, READ_REQUEST_BYTES, byte_time, sustainable_rate
+
+BAUD = 115200
+N_SERVOS = 18
+# Above the driver's 3 ms default: on a shared machine the simulator process is sometimes
+# scheduled late by more than that, which would look like (and cause) a late reply.
+REPLY_TIMEOUT_S = 0.01
+
+
+@dataclass
+class Row:
+    buses: int
+    cycle: str
+    bytes_per_bus: int
+    limit_hz: float
+    claimed_hz: float
+    driver_hz: float
+    lockstep_hz: float
+    collisions: int
+    missed: int
+    cpu_median_us: float
+    cpu_p99_us: float
+
+
+class SimProcess:
+    """``gaitd servo sim`` in a child process: the ports, then its counters when stopped."""
+
+    def __init__(self, buses: int) -> None:
+        self.proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "firmware_host.cli",
+                "servo",
+                "sim",
+                "--json",
+                "--count",
+                str(N_SERVOS),
+                "--buses",
+                str(buses),
+            ],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        assert self.proc.stdout is not None
+        self.buses: list[dict[str, Any]] = json.loads(self.proc.stdout.readline())["buses"]
+
+    def collisions(self) -> int:
+        """Collisions so far on all its buses (asks with SIGUSR1)."""
+        assert self.proc.stdout is not None
+        self.proc.send_signal(signal.SIGUSR1)
+        return sum(c["collisions"] for c in json.loads(self.proc.stdout.readline())["counters"])
+
+    def stop(self) -> None:
+        self.proc.send_signal(signal.SIGINT)
+        self.proc.communicate(timeout=10)
+
+
+def joints(ids: list[int]) -> list[ServoJoint]:
+    return [ServoJoint(servo_id=i, name=f"s{i}", lower=-1.0, upper=1.0) for i in ids]
+
+
+def run_driver(sim: SimProcess, reads: int, ticks: int) -> tuple[float, float, int, np.ndarray]:
+    """Drive every bus for ``ticks`` at the period the driver claims; (claimed Hz,
+    achieved cycles/s, replies missed, CPU seconds per tick)."""
+    ids = [b["ids"] for b in sim.buses]
+    report = sustainable_rate(max(len(i) for i in ids), 1.0, BAUD, DEFAULT_REPLY_LATENCY_S)
+    period = report.write_s + DEFAULT_REPLY_LATENCY_S + reads * report.read_s
+    buses = [
+        LX224Bus(
+            b["port"], joints(i), echo=False, tick_period=period, reply_timeout=REPLY_TIMEOUT_S
+        )
+        for b, i in zip(sim.buses, ids, strict=True)
+    ]
+    try:
+        cpu = np.empty(ticks)
+        deadline = start = time.monotonic()
+        for k in range(ticks):
+            c0 = time.thread_time()
+            for bus in buses:
+                bus.write(0.3 * np.sin(0.2 * k + np.arange(len(bus.positions))), time.monotonic())
+            deadline += period
+            serve_until(buses, deadline)
+            cpu[k] = time.thread_time() - c0
+        elapsed = time.monotonic() - start
+        done = [min(b.stats.batches_sent, b.stats.replies // reads) for b in buses]
+        missed = sum(b.stats.replies_missed for b in buses)
+        return 1.0 / period, min(done) / elapsed, missed, cpu
+    finally:
+        for bus in buses:
+            bus.close()
+
+
+def run_lockstep(sim: SimProcess, reads: int, cycles: int) -> float:
+    """The same cycle, one packet per write and one blocking round trip per read."""
+    ports = [serial.serial_for_url(b["port"], baudrate=BAUD, timeout=0.05) for b in sim.buses]
+    try:
+        start = time.monotonic()
+        rr = [0] * len(ports)
+        for k in range(cycles):
+            for p, (port, b) in enumerate(zip(ports, sim.buses, strict=True)):
+                for i, servo_id in enumerate(b["ids"]):
+                    pos = round(500 + 70 * np.sin(0.2 * k + i))
+                    port.write(encode_request(servo_id, Command.MOVE_TIME_WRITE, pos, 20))
+                for _ in range(reads):
+                    servo_id = b["ids"][rr[p] % len(b["ids"])]
+                    rr[p] += 1
+                    port.write(encode_request(servo_id, Command.POS_READ))
+                    port.read(READ_REPLY_BYTES)
+        return cycles / (time.monotonic() - start)
+    finally:
+        for port in ports:
+            port.close()
+
+
+def hot_costs(n: int) -> tuple[float, float]:
+    """Driver CPU with warm caches: write() of 18 servos, and collect() of one reply that
+    triggers the next request [µs]; a pty whose far end this function plays."""
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    os.set_blocking(master, False)
+    ids = list(range(1, N_SERVOS + 1))
+    bus = LX224Bus(
+        os.ttyname(slave),
+        joints(ids),
+        echo=False,
+        tick_period=10.0,
+        move_time=0.02,
+        telemetry_every=0,
+    )
+    try:
+        target = np.full(N_SERVOS, 0.1)
+        replies = [encode_reply(i, Command.POS_READ, 500) for i in ids]
+        base = time.monotonic() + 100.0
+        writes = collects = 0.0
+        for k in range(n):
+            now = base + 10.0 * k  # ahead of the clock: the wire is always free
+            t0 = time.perf_counter()
+            bus.write(target, now)
+            t1 = time.perf_counter()
+            os.read(master, 4096)
+            os.write(master, replies[k % N_SERVOS])  # the servo read after this batch
+            t2 = time.perf_counter()
+            bus.collect(now + 1.0)
+            t3 = time.perf_counter()
+            os.read(master, 4096)
+            writes += t1 - t0
+            collects += t3 - t2
+        return writes / n * 1e6, collects / n * 1e6
+    finally:
+        bus.close()
+        os.close(master)
+        os.close(slave)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true", help="a short run (for the test)")
+    args = parser.parse_args(argv)
+    ticks = 6 if args.quick else 200
+    bt = byte_time(BAUD)
+    rows = []
+    for n_buses in (1, 2, 3):
+        per_bus = N_SERVOS // n_buses
+        sim = SimProcess(n_buses)
+        try:
+            for cycle, reads in (("stream", 1), ("full", per_bus)):
+                nbytes = per_bus * 10 + reads * (READ_REQUEST_BYTES + READ_REPLY_BYTES)
+                before = sim.collisions()
+                claimed, achieved, missed, cpu = run_driver(sim, reads, ticks)
+                collisions = sim.collisions() - before
+                lockstep = run_lockstep(sim, reads, max(5, ticks // 4))
+                rows.append(
+                    Row(
+                        n_buses,
+                        cycle,
+                        nbytes,
+                        1.0 / (nbytes * bt),
+                        claimed,
+                        achieved,
+                        lockstep,
+                        collisions,
+                        missed,
+                        float(np.median(cpu) * 1e6),
+                        float(np.percentile(cpu, 99) * 1e6),
+                    )
+                )
+        finally:
+            sim.stop()
+    write_us, collect_us = hot_costs(200 if args.quick else 2000)
+    print(
+        f"LX-224HV driver, {N_SERVOS} servos at {BAUD} baud, {ticks} ticks per row "
+        f"(reply latency allowance {DEFAULT_REPLY_LATENCY_S * 1e3:g} ms, timeout "
+        f"{REPLY_TIMEOUT_S * 1e3:g} ms; simulator in its own process)"
+    )
+    head = (
+        f"{'buses':>5} {'cycle':>6} {'B/bus':>5} {'limit Hz':>8} {'claim Hz':>8} "
+        f"{'driver Hz':>9} {'drv/lim':>7} {'lockstep':>8} {'drv/lock':>8} {'coll':>4} "
+        f"{'missed':>6} {'CPU/tick med':>12} {'p99 µs':>7}"
+    )
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        print(
+            f"{r.buses:>5} {r.cycle:>6} {r.bytes_per_bus:>5} {r.limit_hz:>8.1f} "
+            f"{r.claimed_hz:>8.1f} {r.driver_hz:>9.1f} {r.driver_hz / r.limit_hz:>7.0%} "
+            f"{r.lockstep_hz:>8.1f} {r.driver_hz / r.lockstep_hz:>8.2f} {r.collisions:>4} "
+            f"{r.missed:>6} {r.cpu_median_us:>9.0f} µs {r.cpu_p99_us:>7.0f}"
+        )
+    print(
+        f"hot (warm-cache) driver CPU: write() of 18 servos {write_us:.0f} µs, "
+        f"collect() of one reply + next request {collect_us:.0f} µs"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
