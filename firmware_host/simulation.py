@@ -12,11 +12,13 @@ from __future__ import annotations
 import multiprocessing
 from dataclasses import replace
 from types import TracebackType
-from typing import Any
+from typing import Any, Literal
 
 from firmware_host.description.model import BusDescription, RobotDescription
 from sim_stub.geometry import LegJoints
 from sim_stub.world import SimBus, SimJoint, WorldSpec, serve_world
+
+PlantKind = Literal["kinematic", "mujoco"]  # the body: kinematic, or the MuJoCo twin
 
 # Where the simulated joints are at power-up, as a fraction of the way from the stand pose
 # to the lower joint limit: the robot lies folded, so stand-up has somewhere to come from.
@@ -29,8 +31,11 @@ class SimulationError(RuntimeError):
     """The simulated robot failed to start or to answer."""
 
 
-def world_spec(description: RobotDescription, terrain: str = "flat") -> WorldSpec:
-    """The simulated counterpart of every device in ``description``."""
+def world_spec(
+    description: RobotDescription, terrain: str = "flat", plant: PlantKind = "kinematic"
+) -> WorldSpec:
+    """The simulated counterpart of every device in ``description``, on ``terrain``,
+    with a kinematic body or the MuJoCo twin (``plant``)."""
     index = {j.name: i for i, j in enumerate(description.joints)}
     buses = []
     for bus in description.buses:
@@ -72,18 +77,22 @@ def world_spec(description: RobotDescription, terrain: str = "flat") -> WorldSpe
         imu_mounting=description.imu.mounting if description.imu else (0.0, 0.0, 0.0),
         terrain=terrain,
         n_joints=len(description.joints),
+        plant=plant,
+        joint_limits=tuple((j.lower, j.upper) for j in description.joints),
     )
 
 
 class SimulatedRobot:
     """A running simulated robot in a child process; a context manager."""
 
-    def __init__(self, description: RobotDescription, terrain: str = "flat") -> None:
+    def __init__(
+        self, description: RobotDescription, terrain: str = "flat", plant: PlantKind = "kinematic"
+    ) -> None:
         context = multiprocessing.get_context("spawn")
         self._conn, child = context.Pipe()
         self._process = context.Process(
             target=serve_world,
-            args=(world_spec(description, terrain), child),
+            args=(world_spec(description, terrain, plant), child),
             name="gaitd-sim-world",
             daemon=True,
         )

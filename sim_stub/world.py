@@ -3,7 +3,9 @@
 :class:`SimWorld` builds, from a :class:`WorldSpec`, LX-224HV buses on ptys, MIT motors on
 in-process ``virtual`` CAN channels served to other processes by a socketcand server on
 127.0.0.1, and an IMU on a pty; a plant thread reads where the joints are, moves the body
-(:class:`~sim_stub.plant.KinematicPlant`) and feeds its attitude to the IMU.
+(``plant`` "kinematic": :class:`~sim_stub.plant.KinematicPlant`; "mujoco": the physics
+twin, :class:`~sim_stub.twin.plant.TwinPlant`, whose actuators take the joint positions as
+targets) and feeds its attitude to the IMU.
 
 :func:`serve_world` runs a world in a separate process (``gaitd sim`` does this, so the
 simulators never compete with the control loop for the GIL) and answers requests on a
@@ -32,9 +34,11 @@ from sim_stub.geometry import LegJoints, build_legs
 from sim_stub.imu import SimImu
 from sim_stub.lx224_bus import SimServoBus
 from sim_stub.mit_motor import SimMitMotors, SimMotorSpec
-from sim_stub.plant import BodyState, KinematicPlant
+from sim_stub.plant import BodyState, KinematicPlant, Plant
 from sim_stub.socketcand import HOST, SocketcandServer
 from sim_stub.terrain import terrain_named
+from sim_stub.twin.model import build_twin
+from sim_stub.twin.plant import TwinPlant
 
 FloatArray = npt.NDArray[np.float64]
 _channel_numbers = itertools.count()
@@ -74,6 +78,8 @@ class WorldSpec:
     plant_rate_hz: float = 200.0
     history_every: int = 2  # keep every n-th plant step in the history
     n_joints: int = field(default=0)
+    plant: Literal["kinematic", "mujoco"] = "kinematic"
+    joint_limits: tuple[tuple[float, float], ...] = ()  # per joint [rad]; the twin needs them
 
 
 class SimWorld:
@@ -87,7 +93,7 @@ class SimWorld:
         self._mit: dict[str, tuple[can.BusABC, SimMitMotors, str]] = {}
         self._server: SocketcandServer | None = None
         self._imu: SimImu | None = None
-        self._plant = KinematicPlant(build_legs(spec.kind, spec.legs), terrain_named(spec.terrain))
+        self._plant = _plant(spec, n)
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -243,6 +249,19 @@ class SimWorld:
             self._mit[bus][1].inject(**kwargs)
         else:
             raise ValueError(f"unknown bus {bus!r}; have {', '.join([*self._lx, *self._mit])}")
+
+
+def _plant(spec: WorldSpec, n_joints: int) -> Plant:
+    legs = build_legs(spec.kind, spec.legs)
+    if spec.plant == "kinematic":
+        return KinematicPlant(legs, terrain_named(spec.terrain))
+    if spec.plant != "mujoco":
+        raise ValueError(f"unknown plant {spec.plant!r}; known: kinematic, mujoco")
+    if len(spec.joint_limits) != n_joints:
+        raise ValueError(f"the mujoco plant needs limits for all {n_joints} joints, "
+                         f"got {len(spec.joint_limits)}")
+    limits = dict(enumerate(spec.joint_limits))
+    return TwinPlant(build_twin(spec.kind, legs, limits, n_joints, terrain=spec.terrain))
 
 
 def serve_world(spec: WorldSpec, conn: Connection) -> None:

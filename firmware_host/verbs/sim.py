@@ -18,8 +18,9 @@ from firmware_host.link.cliargs import add_robot_link_arguments, robot_link_over
 from firmware_host.link.errors import LinkError
 from firmware_host.runner import open_links, print_summary, run_service
 from firmware_host.service import walk_when_standing
-from firmware_host.simulation import SimulatedRobot, SimulationError
+from firmware_host.simulation import PlantKind, SimulatedRobot, SimulationError
 from sim_stub.terrain import TERRAINS
+from sim_stub.twin.ground import GROUNDS
 
 DEFAULT_DURATION_S = 12.0
 
@@ -32,7 +33,9 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
             "Run the gaitd service - the same loop, state machine, safety, Zenoh link, "
             "sd_notify and signal handling as 'gaitd run' - on simulated hardware: "
             "LX-224HV servos on pseudo-terminals, MIT motors behind a socketcand server "
-            "on 127.0.0.1, a simulated IMU and a kinematic body. It stands up, walks in "
+            "on 127.0.0.1, a simulated IMU and a kinematic body (or, with --physics, the "
+            "MuJoCo twin: the servo positions drive its actuators and the IMU reads its "
+            "trunk). It stands up, walks in "
             "the chosen gait and, after --duration seconds (or Ctrl-C / SIGTERM), stops, "
             "rests, unloads and prints a summary. While it runs, 'gaitd cmd' and "
             "'gaitd watch' reach it on tcp/127.0.0.1:7447."
@@ -63,9 +66,15 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     parser.add_argument(
         "--terrain",
-        choices=sorted(TERRAINS),
+        choices=sorted({*TERRAINS, *GROUNDS}),
         default="flat",
-        help="ground the body walks on: flat, or the paper's slope device",
+        help="ground the body walks on: flat, the paper's slope device, or (with --physics) "
+        "rough ground",
+    )
+    parser.add_argument(
+        "--physics",
+        action="store_true",
+        help="simulate the body with the MuJoCo physics twin instead of the kinematic plant",
     )
     parser.add_argument(
         "--record", metavar="FILE", help="record every tick to this MCAP file (or directory)"
@@ -90,6 +99,8 @@ def run(args: argparse.Namespace) -> int:
         gait = args.gait or description.default_gait
         if args.duration <= 0:
             raise ConfigError(str(path), "--duration", "must be a positive number of seconds")
+        if args.terrain not in TERRAINS and not args.physics:
+            raise ValueError(f"--terrain {args.terrain} needs --physics")
     except (ConfigError, ValueError) as err:
         print(f"gaitd sim: {err}", file=sys.stderr)
         return 2
@@ -106,10 +117,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"gaitd sim: {err}", file=sys.stderr)
         return 1
     try:
-        with SimulatedRobot(description, terrain=args.terrain) as robot:
+        plant: PlantKind = "mujoco" if args.physics else "kinematic"
+        with SimulatedRobot(description, terrain=args.terrain, plant=plant) as robot:
             print(
                 f"gaitd sim: {description.robot_id} at {description.rate_hz:g} Hz, "
-                f"gait {gait}, {args.duration:g} s on {args.terrain} ground",
+                f"gait {gait}, {args.duration:g} s on {args.terrain} ground, {plant} body",
                 file=sys.stderr,
             )
             summary = run_service(
