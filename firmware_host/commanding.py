@@ -53,7 +53,7 @@ def apply_command(
     Settings (gait, speed, amplitude, heading) may change in any mode but ``estop``; a
     ``walk`` may carry settings too, applied only if the walk itself is allowed.
     """
-    if verb == "status":
+    if verb in ("status", "renew"):  # renew: the link extends the walking lease on ACK
         return mode, intent
     if mode is Mode.ESTOP and verb not in ("clear", "estop"):
         raise CommandRefusedError(f"'{verb}' is not allowed in mode 'estop'; send 'clear' first")
