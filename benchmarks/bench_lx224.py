@@ -158,38 +158,39 @@ def run_lockstep(sim: SimProcess, reads: int, cycles: int) -> float:
 
 
 def hot_costs(n: int) -> tuple[float, float]:
-    """Driver CPU with warm caches: write() of 18 servos, and collect() of one reply that
-    triggers the next request [µs]; a pty whose far end this function plays."""
+    """Driver CPU with warm caches [µs]: write() of 18 servos (with the read request behind
+    it), and collect() of that read's reply; this function plays the pty's far end. The
+    tick leaves room for exactly one read, so every iteration is one stream cycle."""
     master, slave = os.openpty()
     tty.setraw(slave)
     os.set_blocking(master, False)
     ids = list(range(1, N_SERVOS + 1))
+    period = sustainable_rate(N_SERVOS, 1.0, BAUD, DEFAULT_REPLY_LATENCY_S)
     bus = LX224Bus(
         os.ttyname(slave),
         joints(ids),
         echo=False,
-        tick_period=10.0,
-        move_time=0.02,
+        tick_period=period.write_s + DEFAULT_REPLY_LATENCY_S + 1.5 * period.read_s,
         telemetry_every=0,
     )
     try:
         target = np.full(N_SERVOS, 0.1)
         replies = [encode_reply(i, Command.POS_READ, 500) for i in ids]
-        base = time.monotonic() + 100.0
+        base = time.monotonic() + 100.0  # ahead of the clock: the wire is always free
         writes = collects = 0.0
         for k in range(n):
-            now = base + 10.0 * k  # ahead of the clock: the wire is always free
+            now = base + k
             t0 = time.perf_counter()
             bus.write(target, now)
             t1 = time.perf_counter()
             os.read(master, 4096)
             os.write(master, replies[k % N_SERVOS])  # the servo read after this batch
             t2 = time.perf_counter()
-            bus.collect(now + 1.0)
+            bus.collect(now + 0.5)
             t3 = time.perf_counter()
-            os.read(master, 4096)
             writes += t1 - t0
             collects += t3 - t2
+        assert bus.stats.replies == n and bus.stats.replies_missed == 0
         return writes / n * 1e6, collects / n * 1e6
     finally:
         bus.close()
@@ -253,7 +254,7 @@ def main(argv: list[str] | None = None) -> int:
         )
     print(
         f"hot (warm-cache) driver CPU: write() of 18 servos {write_us:.0f} µs, "
-        f"collect() of one reply + next request {collect_us:.0f} µs"
+        f"collect() of its read's reply {collect_us:.0f} µs"
     )
     return 0
 

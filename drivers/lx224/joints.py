@@ -91,9 +91,9 @@ class JointMap:
 
     def to_units(self, radians: FloatArray) -> npt.NDArray[np.int64]:
         """Joint radians → servo units, clamped to the joint limits and to 0–1000."""
-        clamped = np.clip(radians, self.lower, self.upper)
+        clamped = np.minimum(np.maximum(radians, self.lower), self.upper)
         units = np.rint(self.center + clamped * self._scale)
-        return np.clip(units, 0, POSITION_MAX).astype(np.int64)
+        return np.minimum(np.maximum(units, 0), POSITION_MAX).astype(np.int64)
 
     def to_radians(self, units: npt.NDArray[np.float64]) -> FloatArray:
         """Servo units (NaN allowed) → joint radians."""
