@@ -113,7 +113,7 @@ def _partners(rng: np.random.Generator, n: int) -> npt.NDArray[np.intp]:
     """(n, 3) indices p1, p2, p3, distinct from each other and from the row index i."""
     # Draw 3 of the n − 1 others without replacement, then skip over i.
     keys = rng.random((n, n - 1))
-    picks = np.argpartition(keys, 3, axis=1)[:, :3]
+    picks = np.argpartition(keys, 2, axis=1)[:, :3]
     rows = np.arange(n)[:, None]
     return picks + (picks >= rows)
 

@@ -26,6 +26,8 @@ VERB_MODULES: tuple[str, ...] = (
     "firmware_host.verbs.replay",
     "firmware_host.verbs.check_config",
     "firmware_host.verbs.servo",
+    "firmware_host.verbs.calibrate",
+    "firmware_host.verbs.tune",
     "firmware_host.verbs.demo",
 )
 

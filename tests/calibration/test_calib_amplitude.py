@@ -17,6 +17,8 @@ from calibration.amplitude import (
     thigh_amplitude,
 )
 from controllers.gaits import HEXAPOD_GAITS, QUADRUPED_GAITS
+from firmware_host.cli import main
+from firmware_host.description.load import shipped_description_path
 from sim_stub.geometry import LegJoints, build_legs
 from sim_stub.plant import LegGeometry, foot_position
 
@@ -113,3 +115,33 @@ def test_design_reproduces_the_strides_the_presets_imply() -> None:
 def test_impossible_or_bad_requests_are_clear_errors(call: object, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         call()  # type: ignore[operator]
+
+
+def test_gaitd_calibrate_amplitudes_prints_strides_clearances_and_designs(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["calibrate", "amplitudes", "--robot", "quadruped"]) == 0
+    out = capsys.readouterr().out
+    walk = next(line for line in out.splitlines() if line.startswith("walk "))
+    # R = 1.05 × 0.0952 = 0.1000 rad → S = 4·L·sin(0.1) = 0.2306 m, at 0.5 Hz 0.1153 m/s.
+    assert walk.split()[4:8] == ["0.1000", "0.2306", "0.1153", "0.2500"]
+    assert main(["calibrate", "amplitudes", "--config", str(shipped_description_path("hexapod")),
+                 "--step-length", "0.1", "--clearance", "0.03"]) == 0
+    out = capsys.readouterr().out
+    assert "designed for S = 0.1 m, H = 0.03 m" in out
+    tripod = [line for line in out.splitlines() if line.startswith("tripod ")][-1]
+    assert tripod.split()[2:4] == [f"{math.asin(0.25 * 0.1 / 0.12):.4f}",
+                                   f"{math.asin(0.25 * 0.1 / 0.12) / 0.05:.3f}"]
+    assert main(["calibrate", "amplitudes", "--robot", "hexapod", "--step-length", "1.0",
+                 "--clearance", "0.03"]) == 0
+    assert "cannot: a stride of 1.0 m" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--step-length", "0.1"], "give --step-length and --clearance together"),
+    (["--step-length", "-0.1", "--clearance", "0.02"], "--step-length must be a positive"),
+    (["--config", "/nonexistent.toml"], "cannot read the file"),
+])
+def test_gaitd_calibrate_amplitudes_refuses_bad_requests(
+        argv: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["calibrate", "amplitudes", *argv]) == 2
+    assert message in capsys.readouterr().err

@@ -96,10 +96,14 @@ def test_same_seed_same_run_other_seed_other_run() -> None:
     assert not np.array_equal(run(3), run(4))
 
 
-def test_mutation_partners_are_distinct_from_each_other_and_the_target() -> None:
+@pytest.mark.parametrize("n", [4, 5, 30])
+def test_mutation_partners_are_distinct_from_each_other_and_the_target(n: int) -> None:
+    drawn = set()
     for seed in range(200):
-        for i, row in enumerate(_partners(np.random.default_rng(seed), 5)):
+        for i, row in enumerate(_partners(np.random.default_rng(seed), n)):
             assert len({i, *row.tolist()}) == 4
+            drawn.update(row.tolist())
+    assert drawn == set(range(n))
 
 
 def test_failures_lose_and_are_counted() -> None:

@@ -1,0 +1,163 @@
+"""``gaitd tune``: DE-tune a gait's feedback gains in the twin; write them into a copy of
+the robot description (§4.2, §5.2, Fig. 16)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import sys
+import time
+from pathlib import Path
+from typing import TextIO
+
+from calibration.de import GENERATIONS_PAPER, POPULATION_PAPER, Generation
+from calibration.tuning import BOUNDS, EPISODE_S, TuneResult, history_csv, plot_history, tune
+from controllers.gaits import gaits_for
+from firmware_host.app import build_locomotion, layout_of
+from firmware_host.description.load import (
+    SHIPPED_ROBOTS,
+    load_description,
+    parse_description,
+    shipped_description_path,
+)
+from firmware_host.description.reader import ConfigError
+
+_BAR = 28
+
+
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    low, high = BOUNDS[0]
+    parser = subparsers.add_parser(
+        "tune",
+        help="tune a gait's feedback gains k_p, k_r, k_y by differential evolution in the twin",
+        description=(
+            "Differential evolution as the paper's §4.2 (Eq. 14-17; F = 3.0, CR = 0.9) over "
+            f"the vestibular feedback gains k_p, k_r, k_y in [{low:g}, {high:g}], each "
+            "generation one batched run of the whole population in the MuJoCo twin on flat "
+            "ground, scored by the fitness of Eq. 18-21 (mean speed x attitude factors; a "
+            "fall scores -inf). Writes the shipped description with the best gains as "
+            "[feedback.GAIT] to --out, the per-generation history beside it (.history.csv) "
+            "and its plot (.history.png, the paper's Fig. 16). Progress goes to stderr. "
+            "Exit 0 on success, 2 on bad arguments."
+        ),
+    )
+    parser.add_argument("--robot", choices=SHIPPED_ROBOTS, required=True, help="shipped robot")
+    parser.add_argument("--gait", required=True, help="gait preset whose gains to tune")
+    parser.add_argument("--generations", type=int, default=GENERATIONS_PAPER, metavar="G",
+                        help=f"DE generations (default {GENERATIONS_PAPER}, Table III)")
+    parser.add_argument("--population", type=int, default=POPULATION_PAPER, metavar="N",
+                        help=f"DE population (default {POPULATION_PAPER}, Table III)")
+    parser.add_argument("--episode", type=float, default=EPISODE_S, metavar="S",
+                        help=f"seconds per evaluation episode (default {EPISODE_S:g})")
+    parser.add_argument("--seed", type=int, default=0, help="seed of DE and episodes (default 0)")
+    parser.add_argument("--out", type=Path, metavar="FILE",
+                        help="description to write (default ./ROBOT-GAIT-tuned.toml)")
+    parser.set_defaults(func=run)
+
+
+def with_feedback(text: str, gait: str, kp: float, kr: float, ky: float) -> str:
+    """``text`` (a TOML description) with ``[feedback.<gait>]`` set to the gains, replacing
+    a table of that name if there is one, comments and everything else kept."""
+    header = re.compile(rf"^\s*\[\s*feedback\s*\.\s*(\"{re.escape(gait)}\"|{re.escape(gait)})"
+                        rf"\s*\]\s*(#.*)?$")
+    lines, out, skipping = text.splitlines(), [], False
+    for line in lines:
+        if header.match(line):
+            skipping = True
+            continue
+        if skipping and re.match(r"^\s*\[", line):
+            skipping = False
+        if not skipping:
+            out.append(line)
+    while out and not out[-1].strip():
+        out.pop()
+    out += ["", "# tuned by gaitd tune (DE, Eq. 14-17; fitness Eq. 18-21)",
+            f"[feedback.{gait}]", f"kp = {kp:.4f}", f"kr = {kr:.4f}", f"ky = {ky:.4f}", ""]
+    return "\n".join(out)
+
+
+class Progress:
+    """A one-line progress bar on ``stream`` (a line per generation if not a terminal)."""
+
+    def __init__(self, label: str, generations: int, stream: TextIO) -> None:
+        self._label, self._total, self._stream = label, generations, stream
+        self._start = time.perf_counter()
+        self._tty = stream.isatty()
+
+    def __call__(self, g: Generation) -> None:
+        done = g.index / self._total if self._total else 1.0
+        elapsed = time.perf_counter() - self._start
+        eta = elapsed / g.index * (self._total - g.index) if g.index else math.nan
+        bar = "#" * round(done * _BAR)
+        line = (f"{self._label} [{bar:<{_BAR}}] {g.index}/{self._total}  best {g.best:.4f}  "
+                f"mean {g.mean:.4f}  fell {g.failed}  {elapsed:5.0f} s"
+                + (f"  eta {eta:4.0f} s" if math.isfinite(eta) else ""))
+        if self._tty:
+            end = "\n" if g.index == self._total else ""
+            self._stream.write(f"\r{line}{end}")
+        else:
+            self._stream.write(line + "\n")
+        self._stream.flush()
+
+
+def _check(args: argparse.Namespace) -> str | None:
+    gaits = gaits_for(layout_of(load_description(shipped_description_path(args.robot))))
+    if args.gait not in gaits:
+        return f"unknown gait {args.gait!r} for the {args.robot}; known: {', '.join(gaits)}"
+    if args.generations < 0:
+        return f"--generations must be ≥ 0, got {args.generations}"
+    if args.population < 4:
+        return f"--population must be ≥ 4 (Eq. 15 draws three others), got {args.population}"
+    if not (math.isfinite(args.episode) and args.episode > 0.0):
+        return f"--episode must be a positive number of seconds, got {args.episode}"
+    return None
+
+
+def write_outputs(result: TuneResult, out: Path) -> tuple[Path, Path, Path]:
+    """The tuned description (validated as ``check-config`` would), history CSV and plot."""
+    source = shipped_description_path(result.robot)
+    text = with_feedback(source.read_text(encoding="utf-8"), result.gait,
+                         result.kp, result.kr, result.ky)
+    description = parse_description(text, str(out))
+    build_locomotion(description)
+    written = dict(description.feedback)[result.gait]
+    if not all(math.isclose(a, b, abs_tol=1e-4) for a, b in
+               zip((result.kp, result.kr, result.ky), (written.kp, written.kr, written.ky),
+                   strict=True)):
+        raise ConfigError(str(out), f"feedback.{result.gait}",
+                          "the gains did not land in the copy (an inline feedback table?)")
+    out.write_text(text, encoding="utf-8")
+    csv, png = out.with_suffix(".history.csv"), out.with_suffix(".history.png")
+    csv.write_text(history_csv(result.history), encoding="utf-8")
+    plot_history(result.history, png, f"{result.robot} {result.gait}: DE fitness per "
+                                      f"generation (N = {len(result.de.population)})")
+    return out, csv, png
+
+
+def run(args: argparse.Namespace) -> int:
+    problem = _check(args)
+    if problem:
+        print(f"gaitd tune: {problem}", file=sys.stderr)
+        return 2
+    out: Path = args.out or Path(f"{args.robot}-{args.gait}-tuned.toml")
+    if not out.parent.is_dir():
+        print(f"gaitd tune: no directory {out.parent} for --out", file=sys.stderr)
+        return 2
+    progress = Progress(f"tune {args.robot}/{args.gait}", args.generations, sys.stderr)
+    result = tune(args.robot, args.gait, generations=args.generations,
+                  population=args.population, episode=args.episode, seed=args.seed,
+                  on_generation=progress)
+    try:
+        files = write_outputs(result, out)
+    except (ConfigError, OSError) as err:
+        print(f"gaitd tune: cannot write the tuned description: {err}", file=sys.stderr)
+        return 1
+    first = result.history[0]
+    print(f"{args.robot} {args.gait}: kp = {result.kp:.4f}, kr = {result.kr:.4f}, "
+          f"ky = {result.ky:.4f}; fitness {result.fitness:.4f} (initial population best "
+          f"{first.best:.4f}, mean {first.mean:.4f}); {result.de.evaluations} episodes of "
+          f"{result.episode:g} s in {result.wall:.0f} s")
+    for path in files:
+        print(path)
+    return 0
