@@ -43,6 +43,9 @@ from firmware_host.recording.sink import McapSink, SinkConfig
 _NAME = "gaitd.recorder"
 _READ_SIZE = 1 << 16
 POLL_INTERVAL_S = 0.01
+TF_PERIOD_NS = 20_000_000
+"""``/tf`` is written at most every 20 ms (50 Hz, plenty for Foxglove's 3D view; half the
+recorder's work at 500 Hz). ``/tick`` keeps the attitude of every tick, exact."""
 
 
 class FrameWriter:
@@ -58,6 +61,7 @@ class FrameWriter:
         self.ticks = 0
         self.dropped_seen = 0
         self.last_ns = config.start_ns
+        self.next_tf_ns = 0
         self.ended = False
 
     def log(self, level: str, text: str) -> None:
@@ -76,8 +80,9 @@ class FrameWriter:
                 self.dropped_seen = sample.dropped
             self.sink.write("/tick", ns, tick_message(sample, self.config.layout, self.mode,
                                                       self.gait, self.command))
-            if sample.attitude is not None:
+            if sample.attitude is not None and ns >= self.next_tf_ns:
                 self.sink.write("/tf", ns, frame_transform(ns, sample.attitude))
+                self.next_tf_ns = ns + TF_PERIOD_NS
             self.ticks += 1
             self.recorded += 1
             return

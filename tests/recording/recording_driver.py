@@ -5,9 +5,10 @@ it fed with what the file holds, exactly. As a script it plays the service that 
 
     python recording_driver.py TARGET ROBOT SECONDS RATE_HZ group|self
 
-feeds a recording at RATE_HZ for SECONDS, prints how many ticks the recorder accepted,
-then SIGKILLs, mid-run, its whole process group (itself and the recorder: a power cut)
-or only itself (the service crashed, the recorder outlives it).
+feeds a recording at RATE_HZ for SECONDS, prints how many ticks the recorder accepted
+and about how many of them it had not read yet, then SIGKILLs, mid-run, its whole
+process group (itself and the recorder: a power cut) or only itself (the service
+crashed, the recorder outlives it).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import numpy as np
 
 from firmware_host.description.load import load_description, shipped_description_path
 from firmware_host.recording.recorder import Recorder
-from firmware_host.recording.records import RecordLayout
+from firmware_host.recording.records import RecordLayout, TickCodec
 
 ROBOTS = ("hexapod", "quadruped")
 GAITS = {"hexapod": "tripod", "quadruped": "trot"}
@@ -86,6 +87,16 @@ class SyntheticLoop:
         if k == 100:
             rec.log(t, "error", "gaitd.safety", "servo FL_knee over temperature")
 
+    def tf_count(self, ticks: int, period_ns: int = 20_000_000) -> int:
+        """``/tf`` messages the recorder writes for ticks 0..ticks-1: the first tick with
+        an attitude, then the first one at least ``period_ns`` after the last written."""
+        count, due = 0, 0
+        for k in range(ticks):
+            ns = round(k / self.rate_hz * 1e9)
+            if self.tick_values(k)["attitude"] is not None and ns >= due:
+                count, due = count + 1, ns + period_ns
+        return count
+
     @staticmethod
     def event_count(start: int, stop: int) -> int:
         """Commands, status and log records :meth:`events` makes for ticks start..stop-1."""
@@ -116,7 +127,8 @@ def main(argv: list[str]) -> None:
     rec = Recorder.start(Path(target), layout, toml, SOFTWARE)
     loop = SyntheticLoop(layout, GAITS[robot], rate)
     accepted = loop.run(rec, int(seconds * rate))
-    print(accepted, flush=True)
+    in_pipe = rec.backlog // TickCodec(layout).frame_size  # not yet read by the recorder
+    print(accepted, in_pipe, flush=True)
     if victims == "group":
         os.killpg(os.getpgrp(), signal.SIGKILL)
     os.kill(os.getpid(), signal.SIGKILL)

@@ -42,7 +42,7 @@ def test_every_message_is_valid_against_its_schema(recorded: dict[str, Recorded]
             seen[channel.topic] = seen.get(channel.topic, 0) + 1
     assert set(seen) == set(CHANNELS)
     assert seen["/tick"] == TICKS
-    assert seen["/tf"] == TICKS - len(range(0, TICKS, 50))  # no attitude every 50 ticks
+    assert seen["/tf"] == recorded[robot].loop.tf_count(TICKS)  # 50 Hz at most
     assert seen["/command"] == 2 and seen["/status"] == len(range(0, TICKS, 50))
 
 
@@ -93,6 +93,9 @@ def test_tf_is_the_attitude_as_a_unit_quaternion(recorded: dict[str, Recorded]) 
     _assert_rotation(q, roll, pitch, yaw)
     stamp = tf["timestamp"]
     assert stamp["sec"] * 10**9 + stamp["nsec"] == message.log_time
+    with rec.path.open("rb") as stream:
+        times = [m.log_time for _s, _c, m in make_reader(stream).iter_messages(topics=["/tf"])]
+    assert min(np.diff(times)) >= 20_000_000  # /tf at 50 Hz at most; /tick has them all
 
 
 @pytest.mark.parametrize("roll,pitch,yaw", [(0.3, -0.7, 2.0), (-2.5, 1.2, -0.4), (0, 0, 0)])
