@@ -1,0 +1,63 @@
+"""``gaitd sim --physics``: the same service, drivers and buses, with the twin as the body."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from firmware_host.cli import main
+from firmware_host.description.load import load_description, shipped_description_path
+from firmware_host.description.model import FaultPolicy
+from firmware_host.runner import run_service
+from firmware_host.service import walk_when_standing
+from firmware_host.service_io import ServiceLinks
+from firmware_host.simulation import SimulatedRobot
+
+
+def _tolerant_hexapod(directory: Path) -> Path:
+    """The shipped hexapod, riding out a simulator starved of CPU on a loaded machine."""
+    text = shipped_description_path("hexapod").read_text()
+    lines = ["silent_ticks_to_estop = 1000" if line.startswith("silent_ticks_to_estop")
+             else line for line in text.splitlines()]
+    path = directory / "hexapod.toml"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_gaitd_sim_physics_runs_end_to_end(tmp_path: Path) -> None:
+    config = _tolerant_hexapod(tmp_path)
+    done = subprocess.run(
+        [sys.executable, "-m", "firmware_host.cli", "sim", "--physics", "--config", str(config),
+         "--duration", "4", "--no-network"],
+        capture_output=True, text=True, timeout=120, check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "mujoco body" in done.stderr
+    assert "mode stand -> walk" in done.stderr and "mode rest -> unloaded" in done.stderr
+    assert "final mode unloaded" in done.stdout
+
+
+def test_the_service_walks_the_twin_forward() -> None:
+    description = replace(load_description(shipped_description_path("hexapod")),
+                          faults=FaultPolicy(silent_ticks_to_estop=1000))
+    with SimulatedRobot(description, plant="mujoco") as robot:
+        summary = run_service(robot.description, ServiceLinks(echo_log=False), duration=6.0,
+                              script=walk_when_standing("tripod"))
+        history = robot.request("history")
+    assert summary.faults == [] and summary.final_mode == "unloaded"
+    bodies = [body for _, _, body in history]
+    x = np.array([b.x for b in bodies])
+    z = np.array([b.z for b in bodies])
+    assert z.max() > z[0] + 0.01  # it powered up folded and stood up on its own servos
+    assert x.max() > 0.15  # and walked (tripod: ≈ 0.11 m/s for about 4 s)
+    assert max(abs(b.roll) for b in bodies) < 0.2 and max(abs(b.pitch) for b in bodies) < 0.2
+
+
+def test_rough_ground_needs_physics(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["sim", "--terrain", "rough", "--no-network", "--duration", "1"]) == 2
+    assert "--terrain rough needs --physics" in capsys.readouterr().err
