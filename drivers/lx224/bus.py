@@ -13,9 +13,8 @@ One :class:`LX224Bus` per serial port (DESIGN §2 step 1 and 5, reference §5):
   arrives then waits until the reply is in or its deadline has passed. A read is only sent
   if its reply, turnaround included, is expected before the next tick, so only a late or
   missing reply can delay a write (by at most ``reply_timeout``; ``stats.batches_deferred``).
-- Reads go round-robin over positions; every ``telemetry_every``-th read slot goes to
-  voltage and temperature instead. A servo that misses a reply is asked again at once
-  (with another command, so a late reply cannot pass for the retry's), so one that stops
+- Reads go round-robin over positions, voltage and temperature at a lower rate
+  (``schedule``). A servo that misses a reply is asked again at once, so one that stops
   answering is reported (``responding`` False) within a tick or two of its turn.
 
 ``now`` is the caller's CLOCK_MONOTONIC time in seconds at the moment of the call (not the
@@ -27,9 +26,7 @@ Device faults inside the tick are status values (:attr:`health`, :attr:`stats`,
 from __future__ import annotations
 
 import math
-import select
 import time
-from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from types import TracebackType
@@ -41,7 +38,15 @@ from drivers.errors import DeviceIOError
 from drivers.lx224.health import BusStats, HealthTracker, ServoHealth
 from drivers.lx224.joints import FloatArray, JointMap, ServoJoint
 from drivers.lx224.port import Transport, detect_echo, open_port
-from drivers.lx224.protocol import Command, decode_reply, encode_request, reply_length
+from drivers.lx224.protocol import (
+    UNANSWERED,
+    Command,
+    decode_reply,
+    encode_request,
+    reply_length,
+)
+from drivers.lx224.schedule import ReadSchedule
+from drivers.lx224.serve import serve_until, wait_readable
 from drivers.lx224.timing import RateReport, byte_time, sustainable_rate
 from drivers.lx224.wire import parse_frames
 
@@ -131,12 +136,8 @@ class LX224Bus:
         self._batch: bytes | None = None
         self._control = bytearray()
         self._pending: _Pending | None = None
-        self._retry: tuple[int, Command] | None = None
-        self._sweep: deque[int] | None = None
+        self._schedule = ReadSchedule(n, telemetry_every)
         self._swept: set[int] = set()
-        self._next_position = 0
-        self._next_telemetry = 0
-        self._slot = 0
         self.transport_error: str | None = None
         self._port = Transport(open_port(url_or_path, baud))
         try:
@@ -237,7 +238,7 @@ class LX224Bus:
 
         Returns joint radians in servo order, NaN for servos that did not answer.
         DeviceIOError if the port fails."""
-        self._sweep = deque(range(len(self._map.ids)))
+        self._schedule.sweep(True)
         self._swept = set()
         self._tick_end = math.inf
         deadline = self._clock() + timeout
@@ -245,12 +246,12 @@ class LX224Bus:
             while self._clock() < deadline:
                 self.collect(self._clock())
                 self._raise_transport_error()
-                if not (self._sweep or self._pending):
+                if self._schedule.sweep_done and self._pending is None:
                     break
                 wait = min(self.wake_at, deadline) - self._clock()
-                _wait_readable([self], max(0.0, wait))
+                wait_readable([self], max(0.0, wait))
         finally:
-            self._sweep = None
+            self._schedule.sweep(False)
             self._tick_end = -math.inf
         units = np.full(len(self._map.ids), np.nan)
         for i in self._swept:
@@ -322,7 +323,7 @@ class LX224Bus:
         for frame in result.frames:
             msg = decode_reply(frame)
             if msg is None:
-                if frame.length == 3 or frame.command in _WRITE_COMMANDS:
+                if frame.length == 3 or frame.command in UNANSWERED:
                     self._stats.echo_frames += 1
                     self._on_echo(frame.servo_id, frame.command, now)
                 else:
@@ -364,7 +365,7 @@ class LX224Bus:
                 self._stats.invalid_positions += 1
                 return
             self._units[index] = value
-            if self._sweep is not None:
+            if self._schedule.sweeping:
                 self._swept.add(index)
         elif command is Command.VIN_READ:
             self._health.vin_mv[index] = value
@@ -380,13 +381,8 @@ class LX224Bus:
                 return
             self._pending = None
             self._stats.replies_missed += 1
-            if self._health.miss(pending.index) == 1 and self._sweep is None:
-                # Ask again at once, with another command, so that the missed reply
-                # arriving late cannot pass for the answer to the retry.
-                other = (
-                    Command.TEMP_READ if pending.command is Command.POS_READ else Command.POS_READ
-                )
-                self._retry = (pending.index, other)
+            consecutive = self._health.miss(pending.index)
+            self._schedule.missed(pending.index, pending.command, consecutive)
             self._flush_partial(now)
         # A caller's ``now`` can be stale by a scheduling stall; a request that left later
         # than the driver believes would time out early and collide with its own reply.
@@ -398,7 +394,7 @@ class LX224Bus:
             out += self._batch
             self._batch = None
             self._stats.batches_sent += 1
-        read = self._next_read()
+        read = self._schedule.next()
         if read is not None:
             index, command = read
             request = self._requests[command][index]
@@ -406,7 +402,7 @@ class LX224Bus:
             expected = earliest + self.reply_latency
             if expected <= self._tick_end + 1e-9:  # latency allowance includes turnaround
                 out += request
-                self._advance(index, command)
+                self._schedule.sent(index, command)
                 self._pending = _Pending(
                     index, command, earliest, expected, expected + self.reply_timeout
                 )
@@ -429,66 +425,5 @@ class LX224Bus:
             self._stats.discarded_bytes += 1
             self._parse(now)
 
-    def _next_read(self) -> tuple[int, Command] | None:
-        if self._sweep is not None:
-            return (self._sweep[0], Command.POS_READ) if self._sweep else None
-        if self._retry is not None:
-            return self._retry
-        every = self.telemetry_every
-        if every and self._slot % every == every - 1:
-            k = self._next_telemetry
-            return k // 2, Command.VIN_READ if k % 2 == 0 else Command.TEMP_READ
-        return self._next_position, Command.POS_READ
 
-    def _advance(self, index: int, command: Command) -> None:
-        n = len(self._map.ids)
-        if self._sweep is not None:
-            self._sweep.popleft()
-        elif self._retry is not None:
-            self._retry = None
-        elif command is Command.POS_READ:
-            self._next_position = (index + 1) % n
-            self._slot += 1
-        else:
-            self._next_telemetry = (self._next_telemetry + 1) % (2 * n)
-            self._slot += 1
-
-
-_WRITE_COMMANDS = frozenset(
-    int(c) for c in Command if c.name.endswith(("WRITE", "ADJUST", "START", "STOP"))
-)
-
-
-def _wait_readable(buses: Sequence[LX224Bus], timeout: float) -> list[LX224Bus]:
-    """Block up to ``timeout`` [s] until one of ``buses`` has bytes; the ready ones."""
-    fds: dict[int, LX224Bus] = {}
-    for bus in buses:
-        try:
-            fds[bus.fileno()] = bus
-        except OSError:  # a URL transport without a descriptor: poll
-            timeout = min(timeout, 0.0005)
-    if not fds:
-        time.sleep(timeout)
-        return list(buses)
-    ready, _, _ = select.select(list(fds), [], [], timeout)
-    return [fds[fd] for fd in ready]
-
-
-def serve_until(
-    buses: Sequence[LX224Bus], deadline: float, clock: Callable[[], float] = time.monotonic
-) -> None:
-    """Serve ``buses`` until ``clock()`` reaches ``deadline`` [s]: the tick's wait.
-
-    Blocks only in select(); calls each bus's ``collect`` when its port is readable or its
-    :attr:`LX224Bus.wake_at` has passed, so every bus gets its full read rate from one
-    thread."""
-    while True:
-        now = clock()
-        if now >= deadline:
-            return
-        wake = min([deadline, *(b.wake_at for b in buses)])
-        ready = _wait_readable(buses, max(0.0, wake - now))
-        now = clock()
-        for bus in buses:
-            if bus in ready or bus.wake_at <= now:
-                bus.collect(now)
+__all__ = ["LX224Bus", "ServoJoint", "serve_until"]

@@ -171,6 +171,7 @@ _REPLY_LENGTH: dict[int, int] = {
     int(c): s.reply.length for c, s in SPECS.items() if s.reply is not None
 }
 _REQUEST_LENGTH: dict[int, int] = {int(c): s.request.length for c, s in SPECS.items()}
+UNANSWERED = frozenset(int(c) for c, s in SPECS.items() if s.reply is None)  # the writes
 
 
 def reply_length(command: Command) -> int:
