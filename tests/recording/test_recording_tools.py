@@ -129,3 +129,14 @@ def test_without_a_description_joints_are_taken_leg_by_leg(recorded: dict[str, R
     groups = joint_groups(bare)
     assert list(groups) == [f"joint {k} of each leg" for k in (1, 2, 3)]
     assert groups["joint 2 of each leg"] == [(3 * leg + 1, leg) for leg in range(6)]
+
+
+def test_a_recording_without_ticks_has_figures_but_no_plot(
+        start_recorder: Callable[..., Recorder], tmp_path: Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "empty.mcap"
+    start_recorder(path).close()
+    assert main(["log", "info", str(path)]) == 0
+    assert "ticks         0 at 0.0 Hz" in capsys.readouterr().out
+    assert main(["plot", str(path), "-o", str(tmp_path / "empty.png")]) == 1
+    assert "no tick" in capsys.readouterr().err
