@@ -6,6 +6,7 @@ simulator thread that wakes late would otherwise look like a late servo.
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 
@@ -79,10 +80,12 @@ def test_eighteen_servos_follow_targets_on_one_two_three_buses(
     groups = split(18, n_buses)
     sims = [make_sim(ids) for ids in groups]
     period = 0.03
+    threads = threading.active_count()
     buses = [
         make_bus(s.port, joints_for(ids), tick_period=period)
         for s, ids in zip(sims, groups, strict=True)
     ]
+    assert threading.active_count() == threads, "the driver starts no threads"
     assert not any(b.echo for b in buses)
     last = run_ticks(buses, 30, period)
     # Let a deferred last batch go out, and the servos finish it (move time = one tick).
