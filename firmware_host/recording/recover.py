@@ -42,7 +42,8 @@ _CHUNK_HEAD = struct.Struct("<QQQI")  # start time, end time, uncompressed size,
 @dataclass
 class RecoveryReport:
     """What :func:`recover` kept. ``complete``: the source was read to its end without
-    damage (nothing was lost); ``tail_bytes``: bytes at the end that were unreadable."""
+    damage (nothing was lost); ``tail_bytes``: bytes at the end that were unreadable;
+    ``error``: why nothing could be kept (set by :func:`recover_torn_files` only)."""
 
     source: str
     output: str
