@@ -15,8 +15,9 @@ filters of Eq. 1). With ``feedback`` the controller gets each twin's attitude (E
 ``gains`` arrays of shape (batch,) give each individual its own k_p, k_r, k_y, and None
 uses the preset's gains. There is no wall clock and no randomness besides ``seed``, which
 draws the rough ground (and changes nothing on flat or slope ground), so a call is
-deterministic. The Matsuoka baseline is not available yet (``controllers/matsuoka.py``
-belongs to the tuning work); asking for it raises NotImplementedError.
+deterministic. ``controller`` "matsuoka" runs the baseline of :mod:`controllers.matsuoka`
+(§5.4) in place of GD-CPG, with the same frequency, amplitude and phase targets; it has no
+vestibular feedback (it ignores the attitude), so ``gains`` must be None.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ import numpy.typing as npt
 from controllers.gaits import gaits_for
 from controllers.layout import RobotLayout, hexapod_layout, quadruped_layout
 from controllers.locomotion import Command, FeedbackGains, Locomotion
+from controllers.matsuoka import Matsuoka
 from sim_stub.geometry import LegJoints, build_legs
 from sim_stub.twin.batch import TwinBatch
 from sim_stub.twin.model import TIMESTEP, TwinModel, build_twin
@@ -96,11 +98,10 @@ def run_episodes(robot: Robot, gait: str, gains: FeedbackGains | None, batch: in
                  controller: Literal["gdcpg", "matsuoka"] = "gdcpg") -> EpisodeResult:
     """Run ``batch`` closed-loop episodes of ``duration`` [s] (module docstring)."""
     layout = layout_of(robot)
-    if controller == "matsuoka":
-        raise NotImplementedError("the Matsuoka-CPG baseline (controllers/matsuoka.py) is "
-                                  "not available yet")
-    if controller != "gdcpg":
+    if controller not in ("gdcpg", "matsuoka"):
         raise ValueError(f"unknown controller {controller!r}; known: gdcpg, matsuoka")
+    if controller == "matsuoka" and gains is not None:
+        raise ValueError("the Matsuoka baseline has no feedback gains; pass gains=None")
     if not isinstance(batch, int) or isinstance(batch, bool) or batch < 1:
         raise ValueError(f"batch must be a positive integer, got {batch!r}")
     rate = CONTROL_RATE_HZ[robot]
@@ -108,7 +109,10 @@ def run_episodes(robot: Robot, gait: str, gains: FeedbackGains | None, batch: in
     if not ticks > 0:
         raise ValueError(f"duration must cover at least one control tick (1/{rate:g} s), "
                          f"got {duration!r}")
-    loco = Locomotion(layout, gaits_for(layout), batch=batch, gains=gains, gait=gait)
+    gaits = gaits_for(layout)
+    loco: Locomotion | Matsuoka = (
+        Matsuoka(layout, gaits, batch, gait=gait) if controller == "matsuoka"
+        else Locomotion(layout, gaits, batch=batch, gains=gains, gait=gait))
     sims = TwinBatch(twin_of(robot, layout, terrain, seed), batch)
     command = Command(gait)
     dt = 1.0 / rate

@@ -73,6 +73,14 @@ def test_vestibular_feedback_steadies_the_quadruped_walk() -> None:
     assert with_feedback.forward_speed[0] > without.forward_speed[0]
 
 
+def test_the_matsuoka_baseline_runs_in_the_same_episodes() -> None:
+    matsuoka = run_episodes("quadruped", "trot", None, 2, 4.0, controller="matsuoka")
+    gdcpg = run_episodes("quadruped", "trot", None, 2, 4.0, feedback=False)
+    assert not matsuoka.fell.any() and matsuoka.forward_speed.min() > 0.01
+    assert np.array_equal(matsuoka.x[0], matsuoka.x[1])  # same controller, same run
+    assert not np.allclose(matsuoka.x, gdcpg.x)  # and not GD-CPG's
+
+
 @pytest.mark.parametrize(("kwargs", "error", "match"), [
     ({"robot": "biped"}, ValueError, "unknown robot 'biped'"),
     ({"gait": "gallop"}, ValueError, "unknown gait 'gallop'"),
@@ -82,7 +90,8 @@ def test_vestibular_feedback_steadies_the_quadruped_walk() -> None:
     ({"gains": FeedbackGains(np.zeros(3), np.zeros(3), np.zeros(3))}, ValueError,
      r"expected \(2,\)"),
     ({"controller": "hopf"}, ValueError, "unknown controller 'hopf'"),
-    ({"controller": "matsuoka"}, NotImplementedError, "Matsuoka"),
+    ({"controller": "matsuoka", "gains": FeedbackGains(0.1, 0.1, 0.1)}, ValueError,
+     "no feedback gains"),
 ])
 def test_bad_requests_are_refused(kwargs: dict[str, object], error: type[Exception],
                                   match: str) -> None:
