@@ -139,7 +139,7 @@ def _add_rough(asset: ET.Element, world: ET.Element, ground: dict[str, str],
     n = heights.shape[0]
     # MuJoCo normalises the elevation to [0, 1] and scales it by size[2]; its first
     # elevation row is the one at the largest y.
-    elevation = " ".join(f"{v:.5f}" for v in (heights[::-1] - low).ravel())
+    elevation = " ".join(f"{v:.9g}" for v in (heights[::-1] - low).ravel())
     ET.SubElement(asset, "hfield", name="rough", nrow=str(n), ncol=str(n),
                   size=f"{ROUGH_EXTENT} {ROUGH_EXTENT} {high - low} 0.1",
                   elevation=elevation)

@@ -61,8 +61,9 @@ class TwinModel:
 
     def rest_pose(self, joint_positions: FloatArray) -> FloatArray:
         """``qpos`` with the joints at ``joint_positions`` [rad] (clipped to their
-        ranges), the trunk level at the origin and the lowest part of the robot
-        ``_CLEARANCE`` above the ground."""
+        ranges), the trunk level at the origin, and the lowest corner of the parts'
+        bounding boxes ``_CLEARANCE`` above the ground under each part (a tilted capsule's
+        box reaches a few millimetres below it, so the robot may drop that far)."""
         q = np.asarray(joint_positions, dtype=float)
         if q.shape != (self.n_joints,) or not np.all(np.isfinite(q)):
             raise ValueError(f"joint positions must be {self.n_joints} finite angles [rad], "

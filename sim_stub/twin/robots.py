@@ -20,10 +20,14 @@ MIT-style PD actuators, τ = kp·(q* − q) + kd·(q̇* − q̇), clamped at 210
 VIII's maximum instantaneous joint torque); ``ctrl`` carries q* and q̇* per joint.
 The hip abduction joints are held at neutral by the layout and are rigid here.
 
-Chosen, not from the paper: masses of the parts, the servo loop gains, the PD gains
-(kp = 600 N·m/rad holds the 50 kg trunk on two legs within about 0.1 rad; the
-description's 80 N·m/rad belongs to a smaller AK10-9 motor), rotor inertias (armature),
-foot radii and friction 1.0.
+Chosen, not from the paper: masses of the parts, the servo loop gains (20 N·m/rad: full
+torque at 5.6° of error), rotor inertias (armature), foot radii, friction 1.0, and the PD
+gains. kp = 2000 N·m/rad, kd = 35 N·m·s/rad is stiff position control: standing, the
+knees give 0.012 rad (twice that on two legs). The physical robot's knees give about
+0.1 rad under load (Fig. 25b, 27b), which would mean kp ≈ 300 N·m/rad; with that the swing
+feet of the walk and gallop barely leave the ground and the twin makes no headway in them
+(the description's kp = 80 N·m/rad belongs to a smaller AK10-9 motor and cannot hold the
+trunk).
 """
 
 from __future__ import annotations
