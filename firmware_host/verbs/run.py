@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from drivers.errors import DeviceError
 from firmware_host.budget import bus_budgets
@@ -11,6 +12,7 @@ from firmware_host.description.load import load_description
 from firmware_host.description.reader import ConfigError
 from firmware_host.link.cliargs import add_robot_link_arguments, robot_link_overrides
 from firmware_host.link.errors import LinkError
+from firmware_host.recording.recover import recover_torn_files
 from firmware_host.runner import open_links, print_summary, run_service
 
 
@@ -55,6 +57,8 @@ def run(args: argparse.Namespace) -> int:
     record = None
     if not args.no_record and (args.record or description.recording.enabled):
         record = args.record or description.recording.directory
+        if Path(record).is_dir():
+            _recover_torn(record)
     try:
         links = open_links(
             description, network=True, overrides=robot_link_overrides(args), record=record
@@ -71,3 +75,10 @@ def run(args: argparse.Namespace) -> int:
         links.close()
     print_summary(summary)
     return 0
+
+
+def _recover_torn(directory: str) -> None:
+    """Files of an earlier run cut short by a crash or power loss are repaired first."""
+    for report in recover_torn_files(directory):
+        outcome = report.error or f"kept {report.messages} messages"
+        print(f"gaitd run: recovered torn recording {report.source}: {outcome}", file=sys.stderr)
