@@ -28,6 +28,7 @@ VERB_MODULES: tuple[str, ...] = (
     "firmware_host.verbs.servo",
     "firmware_host.verbs.calibrate",
     "firmware_host.verbs.tune",
+    "firmware_host.verbs.bench",
     "firmware_host.verbs.demo",
 )
 

@@ -1,0 +1,49 @@
+"""``gaitd bench paper``: the paper's simulation experiments in the twin, as a report."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from calibration.paper_report import write_report
+
+
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    parser = subparsers.add_parser(
+        "bench",
+        help="reproduce the paper's experiments in the MuJoCo twin",
+        description="Benchmarks that run in the physics twin.",
+    )
+    tasks = parser.add_subparsers(dest="bench", metavar="BENCH", required=True)
+    paper = tasks.add_parser(
+        "paper",
+        help="the paper's simulations (§5.1-5.4) as a markdown report with figures",
+        description=(
+            "Run the paper's simulation experiments in the MuJoCo twin and write "
+            "DIR/report.md with its figures: the six gaits' thigh angles and footfalls "
+            "(Fig. 12, 15), the walk -> trot -> gallop transition with re-stabilisation "
+            "time and pitch excursion (Fig. 13), the slope device in trot and gallop "
+            "(Fig. 19), and Matsuoka-CPG vs GD-CPG vs RG-CPG for walk and gallop: pitch "
+            "and roll ranges, yaw drift, speed and fitness (Fig. 20-24), each beside the "
+            "paper's numbers, with a list of where the twin agrees and where it does not. "
+            "The tables are printed too. --quick runs short episodes (CI)."
+        ),
+    )
+    paper.add_argument("--quick", action="store_true",
+                       help="short episodes: seconds instead of minutes, numbers indicative")
+    paper.add_argument("--out", type=Path, default=Path("paper-report"), metavar="DIR",
+                       help="directory for report.md and the figures (default ./paper-report)")
+    paper.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        report, tables = write_report(args.out, args.quick)
+    except OSError as err:
+        print(f"gaitd bench paper: cannot write to {args.out}: {err.strerror or err}",
+              file=sys.stderr)
+        return 1
+    print(tables)
+    print(f"\n{report}")
+    return 0
