@@ -95,7 +95,10 @@ class Matsuoka:
         self.layout, self.batch = layout, batch
         self._gaits = dict(gaits)
         n = self._n = len(legs)
-        first = self._gaits[gait] if gait is not None else next(iter(self._gaits.values()))
+        first = next(iter(self._gaits.values()))
+        if gait is not None:
+            self.check_gait(gait)
+            first = self._gaits[gait]
         self.check_gait(first.name)
         self._preset = first
         self._command: Command | None = None

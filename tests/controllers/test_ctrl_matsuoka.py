@@ -175,5 +175,7 @@ def test_construction_refuses_mismatched_presets_and_batches() -> None:
         Matsuoka(QUAD, gaits_for(HEX))
     with pytest.raises(ValueError, match="at least one preset"):
         Matsuoka(QUAD, {})
+    with pytest.raises(ValueError, match="unknown gait 'pace'"):
+        Matsuoka(QUAD, gaits_for(QUAD), gait="pace")
     with pytest.raises(ValueError, match="batch must be an int"):
         Matsuoka(QUAD, gaits_for(QUAD), batch=0)
