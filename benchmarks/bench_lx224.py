@@ -1,17 +1,20 @@
 """LX-224HV bus driver: sustained cycle rate against the wire-time limit and a lock-step baseline.
 
-For 18 servos on 1, 2 and 3 buses at 115200 baud (issue 3, reference §5), two cycles:
+For 18 servos on 1, 2 and 3 buses at 115200 baud (issue 3, reference §5), the driver runs
+a fixed-period loop at the tick it claims (``sustainable_rate``) for two cycles:
 
-- ``stream``: every servo's MOVE_TIME_WRITE plus one read per bus per tick (positions
-  round-robin), at the tick the driver claims for that (``sustainable_rate``);
+- ``stream``: every servo's MOVE_TIME_WRITE plus one read per bus per tick;
 - ``full``: every servo written and every servo read each tick.
 
-The wire-time limit is the cycle's bytes at 86.8 µs per byte with zero latency (one bus,
-stream: 194 bytes ≈ 16.8 ms; full: 432 bytes ≈ 37.5 ms). A cycle counts as done only when
-its writes went out and its reads were answered. The lock-step baseline does the same work
-the way common Python servo libraries do: one ``write()`` per packet, then for each read
-write the request and block until its reply, bus after bus from one thread. CPU per tick
-is the driver's thread CPU time (``write`` plus the ``collect`` calls of ``serve_until``).
+A cycle is a tick: all writes plus the reads the driver actually got answered in it
+(``reads/tick``; fewer than planned when the host is slow to turn a reply around). Its
+wire-time limit is its bytes at 86.8 µs each with zero latency (one bus: 180 bytes of
+writes ≈ 15.6 ms, + 14 bytes per read), and ``drv/lim`` = cycles per second ÷ that limit:
+the fraction of wire time the driver keeps busy. The lock-step baseline does the planned
+cycle the way common Python servo libraries do (one ``write()`` per packet, then per read
+write the request and block for its reply, bus after bus from one thread), as fast as it
+can; ``drv/lock`` compares wire time kept busy. CPU per tick is the driver thread's CPU
+time (``write`` plus the ``collect`` calls inside ``serve_until``).
 
 The simulators run in a separate ``gaitd servo sim`` process (as a real bus is outside the
 host), which reports the collisions it saw when stopped.
@@ -55,11 +58,12 @@ REPLY_TIMEOUT_S = 0.01
 class Row:
     buses: int
     cycle: str
-    bytes_per_bus: int
-    limit_hz: float
     claimed_hz: float
     driver_hz: float
+    reads_per_tick: float  # answered, per bus
+    limit_hz: float  # for the bytes of the driver's average cycle
     lockstep_hz: float
+    lockstep_limit_hz: float  # for the bytes of the planned cycle
     collisions: int
     missed: int
     cpu_median_us: float
@@ -100,13 +104,21 @@ class SimProcess:
         self.proc.communicate(timeout=10)
 
 
+def cycle_bytes(servos: int, reads: float) -> float:
+    """Bytes one bus carries per cycle: a MOVE_TIME_WRITE per servo, 6 + 8 per read."""
+    return servos * 10 + reads * (READ_REQUEST_BYTES + READ_REPLY_BYTES)
+
+
 def joints(ids: list[int]) -> list[ServoJoint]:
     return [ServoJoint(servo_id=i, name=f"s{i}", lower=-1.0, upper=1.0) for i in ids]
 
 
-def run_driver(sim: SimProcess, reads: int, ticks: int) -> tuple[float, float, int, np.ndarray]:
-    """Drive every bus for ``ticks`` at the period the driver claims; (claimed Hz,
-    achieved cycles/s, replies missed, CPU seconds per tick)."""
+def run_driver(
+    sim: SimProcess, reads: int, ticks: int
+) -> tuple[float, float, float, int, np.ndarray]:
+    """Drive every bus for ``ticks`` at the period the driver claims; (claimed Hz, ticks
+    whose writes went out per second, answered reads per tick per bus, replies missed,
+    CPU seconds per tick)."""
     ids = [b["ids"] for b in sim.buses]
     report = sustainable_rate(max(len(i) for i in ids), 1.0, BAUD, DEFAULT_REPLY_LATENCY_S)
     period = report.write_s + DEFAULT_REPLY_LATENCY_S + reads * report.read_s
@@ -127,9 +139,11 @@ def run_driver(sim: SimProcess, reads: int, ticks: int) -> tuple[float, float, i
             serve_until(buses, deadline)
             cpu[k] = time.thread_time() - c0
         elapsed = time.monotonic() - start
-        done = [min(b.stats.batches_sent, b.stats.replies // reads) for b in buses]
+        serve_until(buses, time.monotonic() + 3 * REPLY_TIMEOUT_S)  # the last replies
+        sent = min(b.stats.batches_sent for b in buses)
+        answered = min(b.stats.replies - b.stats.late_replies for b in buses)
         missed = sum(b.stats.replies_missed for b in buses)
-        return 1.0 / period, min(done) / elapsed, missed, cpu
+        return 1.0 / period, sent / elapsed, answered / max(sent, 1), missed, cpu
     finally:
         for bus in buses:
             bus.close()
@@ -210,20 +224,20 @@ def main(argv: list[str] | None = None) -> int:
         sim = SimProcess(n_buses)
         try:
             for cycle, reads in (("stream", 1), ("full", per_bus)):
-                nbytes = per_bus * 10 + reads * (READ_REQUEST_BYTES + READ_REPLY_BYTES)
                 before = sim.collisions()
-                claimed, achieved, missed, cpu = run_driver(sim, reads, ticks)
+                claimed, ticks_hz, got, missed, cpu = run_driver(sim, reads, ticks)
                 collisions = sim.collisions() - before
                 lockstep = run_lockstep(sim, reads, max(5, ticks // 4))
                 rows.append(
                     Row(
                         n_buses,
                         cycle,
-                        nbytes,
-                        1.0 / (nbytes * bt),
                         claimed,
-                        achieved,
+                        ticks_hz,
+                        got,
+                        1.0 / (cycle_bytes(per_bus, got) * bt),
                         lockstep,
+                        1.0 / (cycle_bytes(per_bus, reads) * bt),
                         collisions,
                         missed,
                         float(np.median(cpu) * 1e6),
@@ -239,18 +253,20 @@ def main(argv: list[str] | None = None) -> int:
         f"{REPLY_TIMEOUT_S * 1e3:g} ms; simulator in its own process)"
     )
     head = (
-        f"{'buses':>5} {'cycle':>6} {'B/bus':>5} {'limit Hz':>8} {'claim Hz':>8} "
-        f"{'driver Hz':>9} {'drv/lim':>7} {'lockstep':>8} {'drv/lock':>8} {'coll':>4} "
-        f"{'missed':>6} {'CPU/tick med':>12} {'p99 µs':>7}"
+        f"{'buses':>5} {'cycle':>6} {'claim Hz':>8} {'ticks/s':>7} {'reads/tick':>10} "
+        f"{'limit Hz':>8} {'drv/lim':>7} {'lockstep Hz':>11} {'lock/lim':>8} {'drv/lock':>8} "
+        f"{'coll':>4} {'missed':>6} {'CPU/tick median':>15} {'p99':>8}"
     )
     print(head)
     print("-" * len(head))
     for r in rows:
+        drv = r.driver_hz / r.limit_hz
+        lock = r.lockstep_hz / r.lockstep_limit_hz
         print(
-            f"{r.buses:>5} {r.cycle:>6} {r.bytes_per_bus:>5} {r.limit_hz:>8.1f} "
-            f"{r.claimed_hz:>8.1f} {r.driver_hz:>9.1f} {r.driver_hz / r.limit_hz:>7.0%} "
-            f"{r.lockstep_hz:>8.1f} {r.driver_hz / r.lockstep_hz:>8.2f} {r.collisions:>4} "
-            f"{r.missed:>6} {r.cpu_median_us:>9.0f} µs {r.cpu_p99_us:>7.0f}"
+            f"{r.buses:>5} {r.cycle:>6} {r.claimed_hz:>8.1f} {r.driver_hz:>7.1f} "
+            f"{r.reads_per_tick:>10.1f} {r.limit_hz:>8.1f} {drv:>7.0%} {r.lockstep_hz:>11.1f} "
+            f"{lock:>8.0%} {drv / lock:>8.2f} {r.collisions:>4} {r.missed:>6} "
+            f"{r.cpu_median_us:>12.0f} µs {r.cpu_p99_us:>5.0f} µs"
         )
     print(
         f"hot (warm-cache) driver CPU: write() of 18 servos {write_us:.0f} µs, "

@@ -24,5 +24,6 @@ def test_quick_run_prints_the_table() -> None:
     assert [(r[0], r[1]) for r in rows] == [
         (b, c) for b in ("1", "2", "3") for c in ("stream", "full")
     ]
-    assert [r[2] for r in rows] == ["194", "432", "104", "216", "74", "144"]
+    claimed = [float(r[2]) for r in rows]  # the driver's claims, from byte counts
+    assert [round(c) for c in claimed] == [57, 23, 104, 46, 142, 68]
     assert lines[9].startswith("hot (warm-cache) driver CPU")
