@@ -78,9 +78,7 @@ class SimProcess:
             [
                 sys.executable,
                 "-m",
-                "firmware_host.cli",
-                "servo",
-                "sim",
+                "firmware_host.verbs.servo_sim",  # = gaitd servo sim, quicker to start
                 "--json",
                 "--count",
                 str(N_SERVOS),

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import signal
+import sys
 import threading
 from pathlib import Path
 from types import FrameType
@@ -111,3 +112,17 @@ def _split(ids: list[int], buses: int) -> list[list[int]]:
         out.append(ids[start:end])
         start = end
     return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m firmware_host.verbs.servo_sim [ARGS]`` = ``gaitd servo sim [ARGS]``,
+    without importing every other verb (a quick start for benchmarks)."""
+    parser = argparse.ArgumentParser(prog="gaitd servo")
+    register(parser.add_subparsers(dest="tool", required=True))
+    args = parser.parse_args(["sim", *(sys.argv[1:] if argv is None else argv)])
+    code: int = args.func(args)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
