@@ -18,7 +18,8 @@ One :class:`LX224Bus` per serial port (DESIGN §2 step 1 and 5, reference §5):
   answering is reported (``responding`` False) within a tick or two of its turn.
 
 ``now`` is the caller's CLOCK_MONOTONIC time in seconds at the moment of the call (not the
-tick start): the wire-time accounting and reply deadlines are computed from it.
+tick start): the wire-time accounting and reply deadlines are computed from it, except that
+a transmission is never dated earlier than the driver's ``clock`` reads when it happens.
 Device faults inside the tick are status values (:attr:`health`, :attr:`stats`,
 :attr:`transport_error`), never exceptions; bad arguments raise ValueError and change nothing.
 """
@@ -230,7 +231,8 @@ class LX224Bus:
         self._torque(1, self._clock() if now is None else now)
 
     def unload_all(self, now: float | None = None) -> None:
-        """Torque off for every servo of the bus (LOAD_OR_UNLOAD_WRITE 0), one write."""
+        """Torque off for every servo of the bus (LOAD_OR_UNLOAD_WRITE 0), one write; drops
+        targets not yet sent (a move would load the servos again)."""
         self._torque(0, self._clock() if now is None else now)
 
     def read_all_positions(self, timeout: float) -> FloatArray:
@@ -287,6 +289,9 @@ class LX224Bus:
     # -- internals ------------------------------------------------------------------------
 
     def _torque(self, loaded: int, now: float) -> None:
+        if not loaded and self._batch is not None:  # older targets would load them again
+            self._batch = None
+            self._stats.batches_superseded += 1
         for servo_id in self._map.ids:
             self._control += encode_request(servo_id, Command.LOAD_OR_UNLOAD_WRITE, loaded)
         if self.transport_error is None:

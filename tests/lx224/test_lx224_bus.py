@@ -18,7 +18,7 @@ from drivers.lx224.bus import LX224Bus, serve_until
 from drivers.lx224.joints import ServoJoint
 from drivers.lx224.protocol import UNIT_RAD
 from sim_stub.lx224_bus import SimServoBus
-from sim_stub.lx224_faults import Echo, StrayBytes
+from sim_stub.lx224_faults import DelayReplies, Echo, StrayBytes
 
 MakeSim = Callable[..., SimServoBus]
 TIMEOUT = 0.05
@@ -239,6 +239,21 @@ def test_load_and_unload_all_in_one_write(
     bus.close()  # a queued torque command still goes out before the port closes
     time.sleep(0.02)
     assert not any(s.loaded for s in sim.servos)
+
+
+def test_unload_drops_targets_still_waiting_for_the_bus(
+    make_sim: MakeSim, make_bus: Callable[..., LX224Bus]
+) -> None:
+    sim = make_sim(range(1, 3))
+    sim.inject(DelayReplies(1, 0.1))  # keeps the bus busy with a reply due
+    bus = make_bus(sim.port, joints_for(range(1, 3)), tick_period=0.5, echo=False)
+    bus.read_only(time.monotonic())  # a read to servo 1 is now pending for 100 ms
+    bus.write(np.array([0.5, 0.5]), time.monotonic())  # deferred behind it
+    bus.unload_all()
+    serve_until([bus], time.monotonic() + 0.3)
+    assert bus.stats.batches_sent == 0 and bus.stats.batches_superseded == 1
+    assert not any(s.loaded for s in sim.servos)
+    assert [s.position_units for s in sim.servos] == [500, 500]
 
 
 def test_read_all_positions_reports_silence_as_nan(
