@@ -19,6 +19,11 @@ the machine and on what else runs on it; no target is asserted here.
 
 from __future__ import annotations
 
+import os
+
+# Measure what the service runs: one BLAS thread, as firmware_host/cli.py sets it.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import argparse
 import gc
 import platform

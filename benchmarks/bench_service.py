@@ -11,6 +11,11 @@ work at the same rates in the same run (the machine's own floor).
 
 from __future__ import annotations
 
+import os
+
+# Measure what the service runs: one BLAS thread, as firmware_host/cli.py sets it.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import argparse
 import logging
 import sys

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import os
+
+# As the gaitd command does (firmware_host/cli.py): one BLAS thread, set before numpy loads.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import threading
 import time
 from collections.abc import Iterator

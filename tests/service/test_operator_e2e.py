@@ -44,18 +44,21 @@ class RunningSim:
         pytest.fail(f"{robot_id} never walked:\n" + "".join(seen))
 
     def stop(self) -> tuple[int, str]:
+        """SIGTERM; the exit code and everything the robot printed."""
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGTERM)
         try:
-            out, _ = self.proc.communicate(timeout=40)
+            out, err = self.proc.communicate(timeout=40)
         except subprocess.TimeoutExpired:
             self.proc.kill()
-            out, _ = self.proc.communicate()
-        return self.proc.returncode, out
+            out, err = self.proc.communicate()
+        return self.proc.returncode, out + err
 
 
 def gaitd(*argv: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "firmware_host.cli", *argv],
+    """Run the operator CLI; a generous --timeout, as discovery is slow on a loaded machine."""
+    timeout = [] if "--timeout" in argv else ["--timeout", "10"]
+    return subprocess.run([sys.executable, "-m", "firmware_host.cli", *argv, *timeout],
                           capture_output=True, text=True, timeout=120, check=False)
 
 
@@ -71,8 +74,8 @@ def hexapods(tmp_path: Path) -> Iterator[tuple[RunningSim, RunningSim]]:
     try:
         yield first, second
     finally:
-        codes = [first.stop()[0], second.stop()[0]]
-        assert codes == [0, 0], "a robot did not shut down cleanly"
+        ends = [first.stop(), second.stop()]
+        assert [code for code, _ in ends] == [0, 0], "\n".join(text for _, text in ends)
 
 
 def test_operator_walks_the_hexapod_through_every_gait_and_reaches_only_its_robot(
@@ -80,7 +83,7 @@ def test_operator_walks_the_hexapod_through_every_gait_and_reaches_only_its_robo
 ) -> None:
     one, two = hexapods
     both = ["--connect", one.endpoint, "--connect", two.endpoint]
-    listed = gaitd("list", *both, "--timeout", "3")
+    listed = gaitd("list", *both, "--timeout", "5")
     assert listed.returncode == 0, listed.stderr
     assert set(listed.stdout.split()) == {"hexa1", "hexa2"}
 

@@ -1,0 +1,107 @@
+"""`gaitd run` on a description whose ports are a simulated robot's: the robot's own program."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from simrun import tolerant_copy
+
+from firmware_host.description.load import load_description
+from firmware_host.simulation import SimulatedRobot
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _point_at(text: str, endpoints: dict[str, dict[str, str]]) -> str:
+    """The description text with each bus's and the IMU's port replaced by the sim's."""
+    for bus in ("bus0", "bus1", "bus2"):
+        text = text.replace(f'port = "/dev/gaitd-{bus}"', f'port = "{endpoints[bus]["port"]}"')
+    text = text.replace('port = "/dev/gaitd-imu"', f'port = "{endpoints["imu"]["port"]}"')
+    return re.sub(r'echo = "auto"', 'echo = "off"', text)
+
+
+def test_gaitd_run_stands_walks_records_and_walks_down_on_sigterm(tmp_path: Path) -> None:
+    config = tolerant_copy("hexapod", tmp_path)
+    recordings = tmp_path / "recordings"
+    recordings.mkdir()
+    torn = recordings / "hexapod_earlier.mcap"
+    good = tmp_path / "good.mcap"
+    with SimulatedRobot(load_description(config)) as robot:
+        config.write_text(_point_at(config.read_text(), robot.endpoints))
+        endpoint = f"tcp/127.0.0.1:{_free_port()}"
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "firmware_host.cli", "run", "--config", str(config),
+             "--listen", endpoint, "--record", str(recordings)],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        )
+        try:
+            assert proc.stderr is not None
+            deadline = time.monotonic() + 60
+            lines = []
+            while time.monotonic() < deadline:
+                line = proc.stderr.readline()
+                lines.append(line)
+                if "mode standup -> stand" in line or (not line and proc.poll() is not None):
+                    break
+            assert "mode standup -> stand" in lines[-1], "".join(lines)
+            walk = subprocess.run(
+                [sys.executable, "-m", "firmware_host.cli", "cmd", "walk", "--connect", endpoint,
+                 "--robot", "hexapod", "--timeout", "10"],
+                capture_output=True, text=True, timeout=60, check=False,
+            )
+            assert walk.returncode == 0, walk.stdout + walk.stderr
+            assert json.loads(walk.stdout)["state"]["mode"] == "walk"
+            time.sleep(2.0)
+            proc.send_signal(signal.SIGTERM)
+            out, err = proc.communicate(timeout=40)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate()
+    assert proc.returncode == 0, err
+    assert "mode walk -> stopping" in err and "mode rest -> unloaded" in err
+    assert "final mode unloaded" in out
+    files = sorted(recordings.glob("*.mcap"))
+    assert files, "gaitd run recorded nothing"
+    shutil.copy(files[0], good)
+    # a torn file of that run is repaired when the service starts again
+    data = good.read_bytes()
+    torn.write_bytes(data[: len(data) * 2 // 3])
+    checked = subprocess.run(
+        [sys.executable, "-m", "firmware_host.cli", "run", "--config", str(tmp_path / "none.toml"),
+         "--record", str(recordings)], capture_output=True, text=True, timeout=60, check=False,
+    )
+    assert checked.returncode == 2          # no such description: nothing else happens
+    assert torn.read_bytes() == data[: len(data) * 2 // 3]
+
+
+def test_gaitd_run_with_an_absent_port_fails_clearly(tmp_path: Path) -> None:
+    config = tolerant_copy("hexapod", tmp_path)
+    result = subprocess.run(
+        [sys.executable, "-m", "firmware_host.cli", "run", "--config", str(config), "--no-record",
+         "--listen", f"tcp/127.0.0.1:{_free_port()}"],
+        capture_output=True, text=True, timeout=60, check=False,
+    )
+    assert result.returncode == 1
+    assert "/dev/gaitd-bus0" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+@pytest.mark.parametrize("argv", [["run"], ["run", "--config"]])
+def test_gaitd_run_usage_errors(argv: list[str]) -> None:
+    result = subprocess.run([sys.executable, "-m", "firmware_host.cli", *argv],
+                            capture_output=True, text=True, timeout=60, check=False)
+    assert result.returncode == 2 and "--config" in result.stderr
