@@ -3,7 +3,9 @@
 :class:`TwinPlant` takes the joint vector the devices hold, makes it the actuators'
 position targets, and advances the MuJoCo model by the elapsed time in whole 2 ms steps
 (the remainder carries over to the next call, so physics time tracks the caller's time
-exactly). The first call sets the robot down on the ground in the pose it is handed.
+exactly). Between two calls the targets ramp linearly from the last joint vector to the new one,
+as the devices moved. The first call sets the robot down on the ground in the pose it is
+handed.
 
 Reported: trunk position, Z-Y-X attitude, forward speed (along the trunk's x axis), the
 legs whose feet touch the ground, and whether the robot has fallen (latched).
@@ -35,6 +37,7 @@ class TwinPlant:
         self._data = mujoco.MjData(twin.model)
         self._started = False
         self._pending = 0.0  # [s] of the caller's time not yet stepped
+        self._last = np.zeros(len(twin.joints))  # driven joint targets of the last call
         self._feet = set(twin.foot_geoms.tolist())
         self._fell = False
         self._state = BodyState(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
@@ -70,18 +73,24 @@ class TwinPlant:
             raise ValueError(f"joint positions must be {self.twin.n_joints} finite angles "
                              f"[rad], got shape {q.shape}")
         m, d = self.twin.model, self._data
+        target = q[self.twin.joints]
         if not self._started:
             d.qpos[:] = self.twin.rest_pose(q)
             mujoco.mj_forward(m, d)
+            self._last = target
             self._started = True
-        d.ctrl[self.twin.ctrl_position] = q[self.twin.joints]
         if self.twin.ctrl_velocity is not None:
             d.ctrl[self.twin.ctrl_velocity] = 0.0
         self._pending += dt
         n = int(self._pending / TIMESTEP + 1e-9)
-        if n:
-            mujoco.mj_step(m, d, nstep=n)
-            self._pending -= n * TIMESTEP
+        # The devices moved from the last sample to this one: ramp the targets over the
+        # steps rather than jump (a caller starved of CPU may sample rarely).
+        for i in range(1, n + 1):
+            d.ctrl[self.twin.ctrl_position] = self._last + (target - self._last) * (i / n)
+            mujoco.mj_step(m, d)
+        self._pending -= n * TIMESTEP
+        d.ctrl[self.twin.ctrl_position] = target
+        self._last = target
         self._state = self._read()
         return self._state
 
