@@ -169,10 +169,11 @@ def run_lockstep(sim: SimProcess, reads: int, cycles: int) -> float:
             port.close()
 
 
-def hot_costs(n: int) -> tuple[float, float]:
+def hot_costs(n: int, blocks: int = 5) -> tuple[float, float]:
     """Driver CPU with warm caches [µs]: write() of 18 servos (with the read request behind
     it), and collect() of that read's reply; this function plays the pty's far end. The
-    tick leaves room for exactly one read, so every iteration is one stream cycle."""
+    tick leaves room for exactly one read, so every iteration is one stream cycle. The
+    best of ``blocks`` blocks of ``n`` (as timeit does: other processes only add time)."""
     master, slave = os.openpty()
     tty.setraw(slave)
     os.set_blocking(master, False)
@@ -189,21 +190,24 @@ def hot_costs(n: int) -> tuple[float, float]:
         target = np.full(N_SERVOS, 0.1)
         replies = [encode_reply(i, Command.POS_READ, 500) for i in ids]
         base = time.monotonic() + 100.0  # ahead of the clock: the wire is always free
-        writes = collects = 0.0
-        for k in range(n):
-            now = base + k
-            t0 = time.perf_counter()
-            bus.write(target, now)
-            t1 = time.perf_counter()
-            os.read(master, 4096)
-            os.write(master, replies[k % N_SERVOS])  # the servo read after this batch
-            t2 = time.perf_counter()
-            bus.collect(now + 0.5)
-            t3 = time.perf_counter()
-            writes += t1 - t0
-            collects += t3 - t2
-        assert bus.stats.replies == n and bus.stats.replies_missed == 0
-        return writes / n * 1e6, collects / n * 1e6
+        best = (np.inf, np.inf)
+        for block in range(blocks):
+            writes = collects = 0.0
+            for k in range(block * n, (block + 1) * n):
+                now = base + k
+                t0 = time.perf_counter()
+                bus.write(target, now)
+                t1 = time.perf_counter()
+                os.read(master, 4096)
+                os.write(master, replies[k % N_SERVOS])  # the servo read after this batch
+                t2 = time.perf_counter()
+                bus.collect(now + 0.5)
+                t3 = time.perf_counter()
+                writes += t1 - t0
+                collects += t3 - t2
+            best = (min(best[0], writes / n * 1e6), min(best[1], collects / n * 1e6))
+        assert bus.stats.replies == blocks * n and bus.stats.replies_missed == 0
+        return best
     finally:
         bus.close()
         os.close(master)
@@ -244,7 +248,7 @@ def main(argv: list[str] | None = None) -> int:
                 )
         finally:
             sim.stop()
-    write_us, collect_us = hot_costs(200 if args.quick else 2000)
+    write_us, collect_us = hot_costs(100 if args.quick else 400)
     print(
         f"LX-224HV driver, {N_SERVOS} servos at {BAUD} baud, {ticks} ticks per row "
         f"(reply latency allowance {DEFAULT_REPLY_LATENCY_S * 1e3:g} ms, timeout "
