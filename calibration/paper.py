@@ -222,26 +222,33 @@ def periodic_from(signal: FloatArray, times: FloatArray, period: float, *, start
 
 @dataclass(frozen=True)
 class Attitude:
-    """Ranges of one row after ``settle`` seconds [rad], its yaw drift and its score."""
+    """One row's attitude ranges [rad] from ``settle`` seconds until the end or its fall,
+    yaw and sideways drift at the same moment, its speed and its score."""
 
     pitch: tuple[float, float]
     roll: tuple[float, float]
     yaw_end: float  # [rad] yaw at the end (start heading 0)
     yaw_mean: float  # [rad]
     y_end: float  # [m] sideways drift
-    speed: float  # [m/s]
-    fitness: float  # Eq. 18, whole run
-    fell: bool
+    speed: float  # [m/s], over the whole run
+    fitness: float  # Eq. 18, whole run (−inf: fell)
+    fell_at: float  # [s], NaN if it stayed up
+
+    @property
+    def fell(self) -> bool:
+        return not np.isnan(self.fell_at)
 
 
 def attitude_of(run: Run, row: int, settle: float) -> Attitude:
-    keep = run.times >= settle
+    fell_at = run.fell_at(row)
+    keep = (run.times >= settle) & ~(run.times >= fell_at)
+    last = int(np.where(keep)[0][-1]) if keep.any() else -1
     score = float(fitness(_RowView(run, row))[0])
     return Attitude(
         (float(run.pitch[row, keep].min()), float(run.pitch[row, keep].max())),
         (float(run.roll[row, keep].min()), float(run.roll[row, keep].max())),
-        float(run.yaw[row, -1]), float(run.yaw[row, keep].mean()), float(run.y[row, -1]),
-        float(run.forward_speed[row]), score, bool(run.fell[row]))
+        float(run.yaw[row, last]), float(run.yaw[row, keep].mean()), float(run.y[row, last]),
+        float(run.forward_speed[row]), score, fell_at)
 
 
 @dataclass(frozen=True)

@@ -100,8 +100,10 @@ def _transition(d: Durations, out: Path, notes: list[str]) -> tuple[str, list[st
         fell_at = run.fell_at(0)
         for s in switches:
             down = not math.isnan(fell_at) and fell_at <= s.at + s.window
-            rows.append([f"{s.before} → {s.after}", label, _f(s.target_settles, 2),
-                         _f(s.twin_settles, 2), _f(s.pitch_excursion), "≈ 2",
+            gone = not math.isnan(fell_at) and fell_at <= s.at  # already lying down
+            measures = ["—", "—", "—"] if gone else [
+                _f(s.target_settles, 2), _f(s.twin_settles, 2), _f(s.pitch_excursion)]
+            rows.append([f"{s.before} → {s.after}", label, *measures, "≈ 2",
                          paper_pitch[s.after],
                          f"**at {fell_at:.1f} s**" if down else "no"])
         if not math.isnan(fell_at):
@@ -157,7 +159,8 @@ def _comparison(d: Durations, out: Path, notes: list[str]) -> tuple[str, list[st
             ref = PAPER_COMPARISON[(gait, name)]
             rows.append([gait, name, f"{_f(a.pitch[0])}…{_f(a.pitch[1])}",
                          f"{_f(a.roll[0])}…{_f(a.roll[1])}", _f(a.yaw_end), _f(a.speed),
-                         _f(a.fitness, 4), ref[0], ref[1], ref[2], ref[3]])
+                         _f(a.fitness, 4) + (f" at {a.fell_at:.1f} s" if a.fell else ""),
+                         ref[0], ref[1], ref[2], ref[3]])
         notes += _compare_notes(gait, att)
     table = _table(["gait", "controller", "pitch [rad]", "roll [rad]", "yaw at end [rad]",
                     "speed [m/s]", "fitness Eq. 18", "paper pitch", "paper roll",
@@ -170,7 +173,8 @@ def _compare_notes(gait: str, att: dict[str, Attitude]) -> list[str]:
     notes = []
     for label, a in att.items():
         if a.fell:
-            notes.append(f"{gait}, {label}: the twin fell.")
+            notes.append(f"{gait}, {label}: the twin fell at {a.fell_at:.1f} s (its ranges "
+                         f"and yaw are taken up to then); the paper's robot does not fall.")
 
     def span(r: tuple[float, float]) -> float:
         return r[1] - r[0]
