@@ -10,13 +10,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from drivers.lx224.bus import DEFAULT_REPLY_LATENCY_S
 from drivers.lx224.timing import sustainable_rate
 from drivers.mit_can.budget import check_bus_budget
 from firmware_host.description.model import RobotDescription
 from firmware_host.description.reader import ConfigError
-
-# Servo latency plus host turnaround assumed per LX-224HV read (the driver's default).
-LX_REPLY_LATENCY_S = 3e-4
 
 
 @dataclass(frozen=True)
@@ -60,7 +58,7 @@ def bus_budgets(description: RobotDescription) -> list[BusBudget]:
         if bus.type != "lx224":
             continue
         n = len(description.joints_on(bus.name))
-        r = sustainable_rate(n, period, bus.baud, LX_REPLY_LATENCY_S)
+        r = sustainable_rate(n, period, bus.baud, DEFAULT_REPLY_LATENCY_S)
         line = (
             f"{bus.name}: LX-224HV {bus.port} at {bus.baud} baud, {n} servos: writes "
             f"{r.write_s * 1e3:.1f} ms of a {period * 1e3:.1f} ms tick, {r.reads_per_tick} "
