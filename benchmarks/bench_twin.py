@@ -24,8 +24,13 @@ beside them. ``--quick`` shortens every run (episodes of 0.5 s, estimates scaled
 
 from __future__ import annotations
 
-import argparse
 import os
+
+# Measure what gaitd tune runs: one BLAS thread, as firmware_host/cli.py sets it (BLAS
+# workers spinning for cores would compete with MuJoCo's batch threads).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse
 import time
 from typing import Literal
 
