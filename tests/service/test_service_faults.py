@@ -5,10 +5,10 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from simrun import run_sim, shipped, walk_when_standing
+from simrun import run_sim, shipped
 
 from firmware_host.description.model import FaultPolicy
-from firmware_host.service import Service
+from firmware_host.service import Service, walk_when_standing
 from firmware_host.simulation import SimulatedRobot
 
 

@@ -13,9 +13,9 @@ import time
 from pathlib import Path
 
 import pytest
-from simrun import run_sim, shipped, tolerant_copy, walk_when_standing
+from simrun import run_sim, shipped, tolerant_copy
 
-from firmware_host.service import Service
+from firmware_host.service import Service, walk_when_standing
 from firmware_host.simulation import SimulatedRobot
 
 

@@ -6,10 +6,11 @@ import math
 
 import numpy as np
 import pytest
-from simrun import SimRun, run_sim, shipped, walk_when_standing
+from simrun import SimRun, run_sim, shipped
 
 from controllers.gaits import gaits_for
 from firmware_host.app import layout_of
+from firmware_host.service import walk_when_standing
 from firmware_host.simulation import POWER_UP_FOLD
 
 QUANTUM = math.radians(0.24)  # one LX-224HV position unit
