@@ -57,7 +57,9 @@ class SafetyStage:
             target = np.where(bad, self._last, target)
         clipped = np.clip(target, self._lower, self._upper)
         self.clamped += int(np.count_nonzero(clipped != target))
-        step = self._max_speed * (dt if math.isfinite(dt) and dt > 0.0 else 0.0)
+        # A gap longer than a minute lets any joint go anywhere anyway; the cap keeps the
+        # product finite for absurd dt.
+        step = self._max_speed * (min(dt, 60.0) if math.isfinite(dt) and dt > 0.0 else 0.0)
         limited = np.clip(clipped, self._last - step, self._last + step)
         self.slew_limited += int(np.count_nonzero(limited != clipped))
         self._last = limited

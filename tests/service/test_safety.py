@@ -30,7 +30,7 @@ def test_any_input_sequence_keeps_targets_safe(ticks: list[tuple[list[float], fl
         out = stage.apply(np.array(raw), dt)
         assert np.all(np.isfinite(out))
         assert np.all(out >= LOWER) and np.all(out <= UPPER)
-        step = SPEED * (dt if np.isfinite(dt) and dt > 0 else 0.0)
+        step = SPEED * (min(dt, 60.0) if np.isfinite(dt) and dt > 0 else 0.0)
         assert np.all(np.abs(out - previous) <= step + 1e-12)
         previous = out
 
