@@ -18,7 +18,9 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
 import logging
+import socket
 import sys
+import tempfile
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -28,17 +30,38 @@ from bench_loop_floor import measure_floor, table
 
 from firmware_host.clock import LoopSnapshot
 from firmware_host.description.load import load_description, shipped_description_path
-from firmware_host.runner import run_service
+from firmware_host.link.config import LinkOverrides
+from firmware_host.runner import open_links, run_service
 from firmware_host.service import walk_when_standing
-from firmware_host.service_io import ServiceLinks
 from firmware_host.simulation import SimulatedRobot
 
 RATES_HZ = (100.0, 250.0, 500.0)
 
 
-def measure_service(robot: str, rate_hz: float, duration_s: float) -> tuple[LoopSnapshot, str]:
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def measure_service(
+    robot: str,
+    rate_hz: float,
+    duration_s: float,
+    *,
+    record: Path | None = None,
+    network: bool = False,
+) -> tuple[LoopSnapshot, str]:
+    """One run of the service on ``robot``; ``record`` to an MCAP file, ``network`` with
+    the Zenoh link and every telemetry stream at its default rate."""
     description = replace(load_description(shipped_description_path(robot)), rate_hz=rate_hz)
-    links = ServiceLinks(echo_log=False)
+    links = open_links(
+        description,
+        network=network,
+        record=None if record is None else str(record),
+        overrides=LinkOverrides(listen=(f"tcp/127.0.0.1:{_free_port()}",)),
+        echo_log=False,
+    )
     with SimulatedRobot(description) as sim:
         summary = run_service(
             sim.description, links, duration=duration_s, script=walk_when_standing()
@@ -62,6 +85,17 @@ def main(argv: Sequence[str] | None = None) -> int:
             snapshot, fault = measure_service(robot, hz, duration)
             rows.append((f"{robot} sim", hz, snapshot))
             faults.append(f"{robot} {hz:g} Hz: faults {fault}")
+    with tempfile.TemporaryDirectory() as scratch:
+        for robot in ("hexapod", "quadruped"):
+            for hz in (250.0, 500.0):
+                snapshot, fault = measure_service(
+                    robot, hz, duration / 2, record=Path(scratch) / f"{robot}{hz:g}.mcap"
+                )
+                rows.append((f"{robot} +record", hz, snapshot))
+                faults.append(f"{robot} {hz:g} Hz recording: faults {fault}")
+            snapshot, fault = measure_service(robot, 250.0, duration / 2, network=True)
+            rows.append((f"{robot} +zenoh", 250.0, snapshot))
+            faults.append(f"{robot} 250 Hz telemetry on: faults {fault}")
     print(
         f"gaitd sim loop, {duration:g} s per row (stand-up, walk, walk-down); "
         "lateness = wake − deadline"

@@ -19,6 +19,12 @@ def test_quick_run_prints_floor_and_service_rows() -> None:
     )
     assert result.returncode == 0, result.stderr
     out = result.stdout
-    for name in ("bare loop", "hexapod sim", "quadruped sim"):
-        assert sum(line.startswith(name) for line in out.splitlines()) == 3, out
+    for name, rows in (
+        ("bare loop", 3),
+        ("hexapod sim", 3),
+        ("quadruped sim", 3),
+        ("hexapod +record", 2),
+        ("quadruped +zenoh", 1),
+    ):
+        assert sum(line.startswith(name) for line in out.splitlines()) == rows, out
     assert "work time" in out
