@@ -39,7 +39,7 @@ class MitJointBus:
         joints: Sequence[tuple[int, JointDescription]],
         can_bus: can.BusABC,
         silent_ticks: int,
-        enable_timeout: float = 0.2,
+        enable_timeout: float = 1.0,
     ) -> None:
         self.name = bus.name
         self.indices = np.array([i for i, _ in joints], dtype=np.intp)
