@@ -66,7 +66,7 @@ def open_links(
         if link is not None:
             link.close()
         raise
-    return ServiceLinks(link, recorder, echo_log=echo_log)
+    return ServiceLinks(link, recorder, echo_log=echo_log, rate_hz=description.rate_hz)
 
 
 def run_service(

@@ -189,10 +189,7 @@ class Service:
         return self.safety.last, zero
 
     def _controller_command(self, walking: bool) -> Command:
-        i = self.intent
-        return Command(
-            gait=i.gait, speed=i.speed, amplitude=i.amplitude, heading=i.heading, walking=walking
-        )
+        return _controller_command(self.intent, walking)
 
     def attitude(self) -> Attitude | None:
         reading = self.hardware.attitude()
@@ -224,6 +221,7 @@ class Service:
             if verb == "gait" or "gait" in args:
                 self.locomotion.check_gait(str(args["gait"]))
             mode, intent = apply_command(self.mode, self.intent, verb, args)
+            _controller_command(intent, walking=True)  # the controller's own range checks
         except (CommandRefusedError, ValueError) as err:
             self.links.record_command(self.t, verb, args, ok=False, reply=str(err))
             return False, self.tick, str(err)
@@ -299,6 +297,17 @@ class Service:
     def _stand_pose(self) -> np.ndarray:
         out = self.locomotion.stand_pose()
         return np.asarray(out, dtype=float)
+
+
+def _controller_command(intent: Intent, walking: bool) -> Command:
+    """The controller's command for ``intent``; ValueError if the controller refuses it."""
+    return Command(
+        gait=intent.gait,
+        speed=intent.speed,
+        amplitude=intent.amplitude,
+        heading=intent.heading,
+        walking=walking,
+    )
 
 
 def walk_when_standing(gait: str | None = None) -> Callable[[Service], None]:

@@ -8,6 +8,7 @@ their stream is due, and recording is one non-blocking pipe write per tick.
 
 from __future__ import annotations
 
+import math
 import sys
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass
@@ -16,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from firmware_host.clock import TickTiming
-from firmware_host.link.robot import RobotLink
+from firmware_host.link.robot import QUERIES_PER_POLL, RobotLink
 from firmware_host.recording.recorder import Recorder
 
 if TYPE_CHECKING:
@@ -24,6 +25,10 @@ if TYPE_CHECKING:
 
 # The most commands the loop applies in one tick; more wait in the link's queue.
 COMMANDS_PER_TICK = 8
+# Queries per second the loop answers at least (most of a flood is refused by the rate
+# limit, ~20 µs each): a 50 Hz loop takes 50 a tick, so a 1000/s flood never backs up
+# into Zenoh, where a full queue would hold up every other message of the session.
+QUERY_DRAIN_PER_S = 2500
 
 
 @dataclass
@@ -39,9 +44,14 @@ class ServiceLinks:
     """Commands in; telemetry, status, log and the recording out."""
 
     def __init__(
-        self, link: RobotLink | None = None, recorder: Recorder | None = None, echo_log: bool = True
+        self,
+        link: RobotLink | None = None,
+        recorder: Recorder | None = None,
+        echo_log: bool = True,
+        rate_hz: float = 250.0,
     ) -> None:
         self.link = link
+        self._queries_per_tick = max(QUERIES_PER_POLL, math.ceil(QUERY_DRAIN_PER_S / rate_hz))
         self.recorder = recorder
         self._echo_log = echo_log
         self.log_lines: list[tuple[float, str, str]] = []
@@ -52,7 +62,7 @@ class ServiceLinks:
             return []
         return [
             PendingCommand(c.verb, dict(c.args), _answerer(c))
-            for c in self.link.poll(COMMANDS_PER_TICK)
+            for c in self.link.poll(COMMANDS_PER_TICK, self._queries_per_tick)
         ]
 
     def lease_expired(self, now: float) -> bool:

@@ -55,7 +55,8 @@ class CommandSpec:
     """What one robot accepts: its gait presets and the documented argument ranges."""
 
     gaits: tuple[str, ...]
-    speed: Range = Range(0.0, 2.0, "× base frequency")
+    # The controller needs a positive frequency (controllers.locomotion.Command).
+    speed: Range = Range(0.1, 2.0, "× base frequency")
     amplitude: Range = Range(0.0, 1.5, "× nominal amplitude")
     heading: Range = Range(-math.pi, math.pi, "rad")
     lease: Range = Range(0.1, 60.0, "s")

@@ -54,11 +54,11 @@ UNLIMITED_VERBS = frozenset({"estop"})
 class LinkCounters:
     """Totals since open, for loop statistics (counts)."""
 
-    commands: int = 0        # returned by poll to the service
-    refused: int = 0         # answered with an error inside poll (rate-limited included)
+    commands: int = 0  # returned by poll to the service
+    refused: int = 0  # answered with an error inside poll (rate-limited included)
     rate_limited: int = 0
-    unanswered: int = 0      # returned but not answered by the service before the next poll
-    reply_failed: int = 0    # Zenoh refused a reply (the requester had already gone)
+    unanswered: int = 0  # returned but not answered by the service before the next poll
+    reply_failed: int = 0  # Zenoh refused a reply (the requester had already gone)
     published: int = 0
     publish_failed: int = 0
 
@@ -128,13 +128,17 @@ class RobotLink:
 
         def publisher(key: str, priority: zenoh.Priority) -> zenoh.Publisher:
             return session.declare_publisher(
-                key, encoding=JSON, congestion_control=zenoh.CongestionControl.DROP,
-                priority=priority, express=False,
+                key,
+                encoding=JSON,
+                congestion_control=zenoh.CongestionControl.DROP,
+                priority=priority,
+                express=False,
             )
 
         self._telemetry = {
             s: publisher(self.keys.telemetry(s), zenoh.Priority.DATA)
-            for s in STREAMS if self._gates[s].rate > 0
+            for s in STREAMS
+            if self._gates[s].rate > 0
         }
         self._status_pub = publisher(self.keys.status, zenoh.Priority.DATA_HIGH)
         self._log_pub = publisher(self.keys.log, zenoh.Priority.DATA_HIGH)
@@ -173,16 +177,17 @@ class RobotLink:
 
     # -- commands (tick stage 2) ----------------------------------------------------
 
-    def poll(self, max_commands: int) -> list[Command]:
+    def poll(self, max_commands: int, max_queries: int = QUERIES_PER_POLL) -> list[Command]:
         """Take up to ``max_commands`` valid commands from the queue without blocking.
 
         Invalid queries are answered here with an error reply and never returned. At most
-        :data:`QUERIES_PER_POLL` queries are handled per call; the rest wait in the FIFO.
+        ``max_queries`` queries are handled per call; the rest wait in the FIFO. A slow loop
+        passes more, so that it drains a flood as fast as it arrives.
         """
         self._finish_unanswered()
         now = self._clock()
         commands: list[Command] = []
-        for _ in range(QUERIES_PER_POLL):
+        for _ in range(max_queries):
             if len(commands) >= max_commands:
                 break
             query = self._queryable.try_recv()
@@ -231,9 +236,7 @@ class RobotLink:
         for command in self._pending:
             if not command.answered:
                 self.counters.unanswered += 1
-                command.reject(
-                    reason or "internal error: the service did not answer; not applied"
-                )
+                command.reject(reason or "internal error: the service did not answer; not applied")
         self._pending = []
 
     def _send_reply(self, query: zenoh.Query, reply: Mapping[str, Any]) -> None:

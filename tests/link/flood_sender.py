@@ -31,7 +31,7 @@ def main() -> None:
             if delay > 0:
                 time.sleep(delay)
             for i in range(BATCH):
-                payload = json.dumps({"speed": ((batch * BATCH + i) % 200) / 100})
+                payload = json.dumps({"speed": 0.1 + ((batch * BATCH + i) % 190) / 100})
                 pending.append(session.get(f"gaitd/{robot}/cmd/speed", payload=payload,
                                            encoding=JSON, timeout=10))
         sent_s = time.monotonic() - start

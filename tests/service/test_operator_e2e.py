@@ -26,9 +26,23 @@ class RunningSim:
         self.robot_id = robot_id
         self.endpoint = f"tcp/127.0.0.1:{_free_port()}"
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "firmware_host.cli", "sim", "--config", str(config),
-             "--duration", "300", "--listen", self.endpoint, "--id", robot_id],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            [
+                sys.executable,
+                "-m",
+                "firmware_host.cli",
+                "sim",
+                "--config",
+                str(config),
+                "--duration",
+                "300",
+                "--listen",
+                self.endpoint,
+                "--id",
+                robot_id,
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
         )
         assert self.proc.stderr is not None
         deadline = time.monotonic() + 60
@@ -58,8 +72,13 @@ class RunningSim:
 def gaitd(*argv: str) -> subprocess.CompletedProcess[str]:
     """Run the operator CLI; a generous --timeout, as discovery is slow on a loaded machine."""
     timeout = [] if "--timeout" in argv else ["--timeout", "10"]
-    return subprocess.run([sys.executable, "-m", "firmware_host.cli", *argv, *timeout],
-                          capture_output=True, text=True, timeout=120, check=False)
+    return subprocess.run(
+        [sys.executable, "-m", "firmware_host.cli", *argv, *timeout],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
 
 
 @pytest.fixture
@@ -104,7 +123,7 @@ def test_operator_walks_the_hexapod_through_every_gait_and_reaches_only_its_robo
     assert refused.returncode == 1
     assert "unknown gait 'trott'; known: tripod, tetrapod, wave" in refused.stdout + refused.stderr
     after = gaitd("cmd", "status", "--robot", "hexa1", *both)
-    assert json.loads(after.stdout)["state"]["gait"] == "wave"   # the refusal changed nothing
+    assert json.loads(after.stdout)["state"]["gait"] == "wave"  # the refusal changed nothing
 
     assert gaitd("cmd", "estop", "--robot", "hexa1", *both).returncode == 0
     blocked = gaitd("cmd", "walk", "--robot", "hexa1", *both)
@@ -114,3 +133,33 @@ def test_operator_walks_the_hexapod_through_every_gait_and_reaches_only_its_robo
     watched = gaitd("watch", "--once", "--robot", "hexa2", "--connect", two.endpoint)
     assert watched.returncode == 0, watched.stderr
     assert "hexa2" in watched.stdout and "tripod" in watched.stdout
+
+
+def test_a_flood_of_commands_is_answered_and_the_robot_walks_on(tmp_path: Path) -> None:
+    robot = RunningSim(tolerant_copy("hexapod", tmp_path), "hexapod")
+    try:
+        flood = subprocess.run(
+            [
+                sys.executable,
+                str(Path(__file__).parents[1] / "link" / "flood_sender.py"),
+                robot.endpoint,
+                "hexapod",
+                "1000",
+                "5",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=False,
+        )
+        assert flood.returncode == 0, flood.stderr
+        report = json.loads(flood.stdout)
+        assert report["sent"] == 5000 and report["not_one_reply"] == 0, report
+        assert report["acks"] > 0
+        assert report["acks"] + sum(report["errors"].values()) == 5000
+        status = gaitd("cmd", "status", "--connect", robot.endpoint)
+        assert json.loads(status.stdout)["state"]["mode"] == "walk"
+    finally:
+        code, text = robot.stop()
+    assert code == 0, text
+    assert "final mode unloaded" in text and "faults: none" in text

@@ -64,3 +64,20 @@ def test_overrun_burst_raises_a_warning() -> None:
     run = run_sim(description, duration=5.0, script=walk_when_standing("walk"), during=during)
     assert run.summary.overruns >= description.faults.overrun_burst
     assert any(level == "warning" and "overruns in the last second" in m for _, level, m in run.log)
+
+
+def test_a_command_the_controller_refuses_changes_nothing() -> None:
+    description = shipped("quadruped")
+    replies: dict[str, Any] = {}
+
+    def during(robot: SimulatedRobot, service: Service) -> None:
+        if service.mode.value == "walk" and "zero" not in replies:
+            before = service.state()
+            replies["zero"] = service.command("speed", {"speed": 0.0})
+            replies["unchanged"] = service.state() == before
+
+    run = run_sim(description, duration=3.0, script=walk_when_standing("walk"), during=during)
+    ok, _, error = replies["zero"]
+    assert not ok and "speed must be in (0, 3.0], got 0.0" in str(error)
+    assert replies["unchanged"] and run.summary.faults == []
+    assert run.summary.final_mode == "unloaded"
