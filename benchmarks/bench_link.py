@@ -164,7 +164,7 @@ def round_trips(rate_hz: float, count: int) -> list[float]:
         for i in range(count + 5):
             time.sleep(random.uniform(0.0, 2.0 / rate_hz))
             start = time.perf_counter()
-            reply = rig.op.command("bench", "speed", {"speed": (i % 10) / 10}, timeout=2.0)
+            reply = rig.op.command("bench", "speed", {"speed": 0.1 + (i % 10) / 10}, timeout=2.0)
             elapsed = time.perf_counter() - start
             rig.feed.poll()
             if not reply.ok:

@@ -51,12 +51,20 @@ def targets_at(k: int, n: int) -> np.ndarray:
 
 
 def run_ticks(
-    buses: Sequence[LX224Bus], ticks: int, period: float, first: int = 0
+    buses: Sequence[LX224Bus],
+    ticks: int,
+    period: float,
+    first: int = 0,
+    late: list[int] | None = None,
 ) -> tuple[np.ndarray, ...]:
-    """The service's tick, reduced to the bus calls; returns each bus's last targets."""
+    """The service's tick, reduced to the bus calls; returns each bus's last targets.
+    ``late`` collects the ticks that began a quarter period or more after their deadline
+    (the host, not the driver, was late: their batch may have to supersede the last)."""
     deadline = time.monotonic()
     last: list[np.ndarray] = []
     for k in range(first, first + ticks):
+        if late is not None and time.monotonic() > deadline + period / 4:
+            late.append(k)
         last = []
         for bus in buses:
             bus.collect(time.monotonic())
@@ -87,7 +95,8 @@ def test_eighteen_servos_follow_targets_on_one_two_three_buses(
     ]
     assert threading.active_count() == threads, "the driver starts no threads"
     assert not any(b.echo for b in buses)
-    last = run_ticks(buses, 30, period)
+    late: list[int] = []
+    last = run_ticks(buses, 30, period, late=late)
     # Let a deferred last batch go out, and the servos finish it (move time = one tick).
     serve_until(buses, time.monotonic() + TIMEOUT + 2 * period)
     for sim, bus, target in zip(sims, buses, last, strict=True):
@@ -100,7 +109,9 @@ def test_eighteen_servos_follow_targets_on_one_two_three_buses(
         assert np.abs(bus.positions).max() <= 0.45
         assert bus.stats.replies >= 18 // n_buses
         assert sim.collisions == 0
-        assert bus.stats.batches_sent >= 29
+        # Every tick's batch goes out, but for the last one (still on the wire at the end)
+        # and for a tick that followed a late one (newer targets replace waiting ones).
+        assert bus.stats.batches_sent >= 29 - len(late), (bus.stats, late)
 
 
 @pytest.mark.parametrize("n_buses", [1, 3])

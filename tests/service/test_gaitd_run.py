@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import re
-import shutil
 import signal
 import socket
 import subprocess
@@ -16,6 +15,7 @@ import pytest
 from simrun import tolerant_copy
 
 from firmware_host.description.load import load_description
+from firmware_host.recording.reader import RecordingError, read_recording
 from firmware_host.simulation import SimulatedRobot
 
 
@@ -33,19 +33,61 @@ def _point_at(text: str, endpoints: dict[str, dict[str, str]]) -> str:
     return re.sub(r'echo = "auto"', 'echo = "off"', text)
 
 
+def _torn_recording(path: Path) -> None:
+    """A real recording of the quadruped, cut at two thirds as a power loss would."""
+    whole = path.with_suffix(".whole.mcap")
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "firmware_host.cli",
+            "sim",
+            "--robot",
+            "quadruped",
+            "--duration",
+            "1",
+            "--no-network",
+            "--record",
+            str(whole),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr
+    data = whole.read_bytes()
+    path.write_bytes(data[: len(data) * 2 // 3])
+    whole.unlink()
+
+
 def test_gaitd_run_stands_walks_records_and_walks_down_on_sigterm(tmp_path: Path) -> None:
     config = tolerant_copy("hexapod", tmp_path)
     recordings = tmp_path / "recordings"
     recordings.mkdir()
-    torn = recordings / "hexapod_earlier.mcap"
-    good = tmp_path / "good.mcap"
+    torn = recordings / "quadruped_earlier.mcap"
+    _torn_recording(torn)
+    with pytest.raises(RecordingError):
+        read_recording(torn)
     with SimulatedRobot(load_description(config)) as robot:
         config.write_text(_point_at(config.read_text(), robot.endpoints))
         endpoint = f"tcp/127.0.0.1:{_free_port()}"
         proc = subprocess.Popen(
-            [sys.executable, "-m", "firmware_host.cli", "run", "--config", str(config),
-             "--listen", endpoint, "--record", str(recordings)],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            [
+                sys.executable,
+                "-m",
+                "firmware_host.cli",
+                "run",
+                "--config",
+                str(config),
+                "--listen",
+                endpoint,
+                "--record",
+                str(recordings),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
         )
         try:
             assert proc.stderr is not None
@@ -58,9 +100,23 @@ def test_gaitd_run_stands_walks_records_and_walks_down_on_sigterm(tmp_path: Path
                     break
             assert "mode standup -> stand" in lines[-1], "".join(lines)
             walk = subprocess.run(
-                [sys.executable, "-m", "firmware_host.cli", "cmd", "walk", "--connect", endpoint,
-                 "--robot", "hexapod", "--timeout", "10"],
-                capture_output=True, text=True, timeout=60, check=False,
+                [
+                    sys.executable,
+                    "-m",
+                    "firmware_host.cli",
+                    "cmd",
+                    "walk",
+                    "--connect",
+                    endpoint,
+                    "--robot",
+                    "hexapod",
+                    "--timeout",
+                    "10",
+                ],
+                capture_output=True,
+                text=True,
+                timeout=60,
+                check=False,
             )
             assert walk.returncode == 0, walk.stdout + walk.stderr
             assert json.loads(walk.stdout)["state"]["mode"] == "walk"
@@ -71,29 +127,36 @@ def test_gaitd_run_stands_walks_records_and_walks_down_on_sigterm(tmp_path: Path
             if proc.poll() is None:
                 proc.kill()
                 proc.communicate()
+    err = "".join(lines) + err
     assert proc.returncode == 0, err
+    assert f"recovered torn recording {torn}" in err  # repaired at start
+    assert read_recording(torn).ticks.tick.size > 0
     assert "mode walk -> stopping" in err and "mode rest -> unloaded" in err
     assert "final mode unloaded" in out
-    files = sorted(recordings.glob("*.mcap"))
-    assert files, "gaitd run recorded nothing"
-    shutil.copy(files[0], good)
-    # a torn file of that run is repaired when the service starts again
-    data = good.read_bytes()
-    torn.write_bytes(data[: len(data) * 2 // 3])
-    checked = subprocess.run(
-        [sys.executable, "-m", "firmware_host.cli", "run", "--config", str(tmp_path / "none.toml"),
-         "--record", str(recordings)], capture_output=True, text=True, timeout=60, check=False,
-    )
-    assert checked.returncode == 2          # no such description: nothing else happens
-    assert torn.read_bytes() == data[: len(data) * 2 // 3]
+    recorded = list(recordings.glob("hexapod_*.mcap"))
+    assert len(recorded) == 1, "gaitd run recorded nothing"
+    walked = read_recording(recorded[0])
+    assert "walk" in walked.ticks.mode and walked.commands[0].verb == "walk"
 
 
 def test_gaitd_run_with_an_absent_port_fails_clearly(tmp_path: Path) -> None:
     config = tolerant_copy("hexapod", tmp_path)
     result = subprocess.run(
-        [sys.executable, "-m", "firmware_host.cli", "run", "--config", str(config), "--no-record",
-         "--listen", f"tcp/127.0.0.1:{_free_port()}"],
-        capture_output=True, text=True, timeout=60, check=False,
+        [
+            sys.executable,
+            "-m",
+            "firmware_host.cli",
+            "run",
+            "--config",
+            str(config),
+            "--no-record",
+            "--listen",
+            f"tcp/127.0.0.1:{_free_port()}",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
     )
     assert result.returncode == 1
     assert "/dev/gaitd-bus0" in result.stderr
@@ -102,6 +165,11 @@ def test_gaitd_run_with_an_absent_port_fails_clearly(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("argv", [["run"], ["run", "--config"]])
 def test_gaitd_run_usage_errors(argv: list[str]) -> None:
-    result = subprocess.run([sys.executable, "-m", "firmware_host.cli", *argv],
-                            capture_output=True, text=True, timeout=60, check=False)
+    result = subprocess.run(
+        [sys.executable, "-m", "firmware_host.cli", *argv],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
     assert result.returncode == 2 and "--config" in result.stderr

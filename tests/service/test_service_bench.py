@@ -6,16 +6,19 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_service.py"
 
 
+@pytest.mark.timeout(600)  # fifteen short service runs, each with its simulator process
 def test_quick_run_prints_floor_and_service_rows() -> None:
     result = subprocess.run(
         [sys.executable, str(BENCH), "--quick"],
         capture_output=True,
         text=True,
         check=False,
-        timeout=300,
+        timeout=550,
     )
     assert result.returncode == 0, result.stderr
     out = result.stdout
