@@ -15,7 +15,6 @@ pipe: endpoints, joint positions, body state, a history of both, and fault injec
 from __future__ import annotations
 
 import itertools
-import math
 import sys
 import threading
 import time
@@ -301,11 +300,3 @@ def serve_world(spec: WorldSpec, conn: Connection) -> None:
         return  # the service went away: shut down with it
     finally:
         world.close()
-
-
-def radians_per_unit() -> float:
-    """LX-224HV position units → radians (0–1000 = 0–240°)."""
-    return UNIT_RAD
-
-
-__all__ = ["SimBus", "SimJoint", "SimWorld", "WorldSpec", "math", "serve_world"]
