@@ -65,7 +65,7 @@ class Hardware:
         if covered != list(range(self.n_joints)):
             raise ValueError("every joint must be on exactly one bus")
         self._positions = np.full(self.n_joints, np.nan)
-        self._now = 0.0
+        self._attitude: Attitude | None = None
 
     # ---------------------------------------------------------------- the tick
     def serve(self, deadline: float) -> None:
@@ -75,12 +75,15 @@ class Hardware:
 
     def collect(self, now: float) -> None:
         """DESIGN §2 step 1: drain every receive buffer without blocking."""
-        self._now = now
         for bus in self.buses:
             bus.collect(now)
             self._positions[bus.indices] = bus.positions
+        self._attitude = None
         if self.imu is not None:
             self.imu.poll(now)
+            reading = self.imu.attitude
+            if reading is not None and not self.imu.is_stale(now):
+                self._attitude = Attitude(roll=reading.roll, pitch=reading.pitch, yaw=reading.yaw)
 
     def write(self, position: FloatArray, velocity: FloatArray, now: float) -> None:
         """DESIGN §2 step 5: one batch of commands per bus."""
@@ -128,13 +131,9 @@ class Hardware:
         return [name for bus in self.buses for name in bus.lost()]
 
     def attitude(self) -> Attitude | None:
-        """Body attitude for the feedback, or ``None`` when there is no fresh IMU reading."""
-        if self.imu is None or self.imu.is_stale(self._now):
-            return None
-        reading = self.imu.attitude
-        if reading is None:
-            return None
-        return Attitude(roll=reading.roll, pitch=reading.pitch, yaw=reading.yaw)
+        """Body attitude for the feedback as of the last :meth:`collect`, or ``None`` when
+        there was no fresh IMU reading."""
+        return self._attitude
 
     # ---------------------------------------------------------------- life cycle
     def close(self) -> None:

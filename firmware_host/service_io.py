@@ -73,6 +73,8 @@ class ServiceLinks:
         now = timing.wake_ns / 1e9
         loco = service.locomotion
         attitude = service.tick_attitude
+        measured = service.hardware.positions
+        reading = service.hardware.attitude()
         if self.link is not None:
             link = self.link
             if link.due("joints", now):
@@ -82,12 +84,11 @@ class ServiceLinks:
                         "tick": service.tick,
                         "name": service.joint_names,
                         "target": safe.tolist(),
-                        "measured": _nullable(service.hardware.positions),
+                        "measured": _nullable(measured),
                     },
                     now,
                 )
             if link.due("imu", now):
-                reading = service.hardware.attitude()
                 link.publish(
                     "imu",
                     {
@@ -134,7 +135,7 @@ class ServiceLinks:
                 mode=service.mode.value,
                 gait=loco.gait,
                 target=safe,
-                measured=service.hardware.positions,
+                measured=measured,
                 phase=loco.phase[0],
                 amplitude=loco.amplitude[0],
                 offset=loco.offset[0],
@@ -143,7 +144,7 @@ class ServiceLinks:
                 attitude=None
                 if attitude is None
                 else (attitude.roll, attitude.pitch, attitude.yaw),
-                stale=service.hardware.attitude() is None,
+                stale=reading is None,
                 command={
                     **service.intent.as_dict(),
                     "stepped": stepped is not None,
