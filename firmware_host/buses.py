@@ -30,6 +30,14 @@ FloatArray = npt.NDArray[np.float64]
 LX_MISS_LIMIT = 3
 
 
+def _placement(
+    bus: BusDescription, joints: Sequence[tuple[int, JointDescription]]
+) -> tuple[str, npt.NDArray[np.intp], tuple[str, ...]]:
+    """A bus's name, where its joints sit in the description's joint vector, their names."""
+    indices = np.array([i for i, _ in joints], dtype=np.intp)
+    return bus.name, indices, tuple(j.name for _, j in joints)
+
+
 class MitJointBus:
     """MIT-protocol motors on one CAN bus (drivers.mit_can), armed at construction."""
 
@@ -41,9 +49,7 @@ class MitJointBus:
         silent_ticks: int,
         enable_timeout: float = 1.0,
     ) -> None:
-        self.name = bus.name
-        self.indices = np.array([i for i, _ in joints], dtype=np.intp)
-        self.joint_names = tuple(j.name for _, j in joints)
+        self.name, self.indices, self.joint_names = _placement(bus, joints)
         motors = [
             MotorJoint(
                 can_id=j.device_id,
@@ -149,8 +155,9 @@ def open_hardware(description: RobotDescription) -> Hardware:
                     raise
             else:
                 opened.append(
-                    _open_lx224(bus, joints, description.rate_hz,
-                                description.faults.silent_ticks_to_estop)
+                    _open_lx224(
+                        bus, joints, description.rate_hz, description.faults.silent_ticks_to_estop
+                    )
                 )
         if description.imu is not None:
             d = description.imu
@@ -191,11 +198,9 @@ class LxJointBus:
         tick_period: float,
         silent_ticks: int,
     ) -> None:
-        self.name = bus.name
+        self.name, self.indices, self.joint_names = _placement(bus, joints)
         self._now = 0.0
         self._silent_s = silent_ticks * tick_period
-        self.indices = np.array([i for i, _ in joints], dtype=np.intp)
-        self.joint_names = tuple(j.name for _, j in joints)
         servos = [
             ServoJoint(
                 servo_id=j.device_id,
@@ -249,7 +254,8 @@ class LxJointBus:
         # Round-robin reads visit each servo only every few ticks at high rates, so a servo
         # counts as lost by time: silent for ``silent_ticks`` ticks after having answered.
         return [
-            h.name for h in self.driver.health
+            h.name
+            for h in self.driver.health
             if h.replies > 0 and not h.responding and self._now - h.last_seen > self._silent_s
         ]
 

@@ -68,7 +68,7 @@ class Service:
         lower = np.array([j.lower for j in description.joints])
         upper = np.array([j.upper for j in description.joints])
         speed = np.array([j.max_speed for j in description.joints])
-        self.stand_pose = self._stand_pose()
+        self.stand_pose = np.asarray(locomotion.stand_pose(), dtype=float)
         self.rest_pose = np.array([j.rest for j in description.joints])
         self.safety = SafetyStage(lower, upper, speed, initial=self.stand_pose)
         self.joint_names = [j.name for j in description.joints]
@@ -293,10 +293,6 @@ class Service:
 
     def _log(self, level: str, message: str) -> None:
         self.links.log(self.t, level, message)
-
-    def _stand_pose(self) -> np.ndarray:
-        out = self.locomotion.stand_pose()
-        return np.asarray(out, dtype=float)
 
 
 def _controller_command(intent: Intent, walking: bool) -> Command:
