@@ -166,32 +166,63 @@ class TestRobot:
 
 
 class BareLink:
-    """A RobotLink without a loop, on a clock the test sets, and a session dialling it."""
+    """A RobotLink without a loop, on a clock the test sets, and a session dialling it.
+
+    The robot's session also answers a test-only barrier key, so that a test can wait
+    until every query it sent has reached the robot's FIFO before one single
+    :meth:`RobotLink.poll`: Zenoh delivers one session's queries in order, and a second
+    poll would refuse the commands the first returned ("did not answer").
+    """
+
+    BARRIER_KEY = "test/barrier"
 
     def __init__(self, table: dict[str, Any]) -> None:
         self.now = 100.0
-        port = free_port()
-        listen = f"tcp/127.0.0.1:{port}"
+        listen = endpoint(free_port())
         config = LinkConfig.from_description({"listen": [listen], **table}, "hexapod")
-        self.link = RobotLink.open(config, SPEC, clock=lambda: self.now)
+        robot_session = zenoh.open(config.zenoh_config())
+        # Declared before the link's liveliness token, which is declared last: whoever
+        # sees the token knows the barrier and the command queryables too.
+        self._barrier = robot_session.declare_queryable(
+            self.BARRIER_KEY, zenoh.handlers.FifoChannel(8)
+        )
+        self.link = RobotLink(robot_session, config, SPEC, clock=lambda: self.now)
         self.session = zenoh.open(OperatorConfig.from_cli([listen], None).zenoh_config())
+        self._alive = self.session.liveliness().declare_subscriber(
+            config.keys.alive, zenoh.handlers.FifoChannel(4), history=True
+        )
+        receive(self._alive, "the robot's liveliness token")  # routes to it are known now
 
     def send(self, verb: str, payload: bytes = b"{}") -> Any:
         """Issue a query without waiting; iterate the result for its replies."""
         return self.session.get(f"gaitd/hexapod/cmd/{verb}", payload=payload, timeout=3)
 
-    def poll(self, count: int, max_commands: int = 16, timeout: float = 3.0) -> list[Command]:
-        """Poll until ``count`` commands arrived (or ``timeout`` s passed)."""
-        commands: list[Command] = []
-        deadline = time.monotonic() + timeout
-        while len(commands) < count and time.monotonic() < deadline:
-            commands += self.link.poll(max_commands)
-            time.sleep(0.002)
-        return commands
+    def delivered(self) -> None:
+        """Return once every query sent so far waits in the robot's FIFO (behind a barrier)."""
+        pending = self.session.get(self.BARRIER_KEY, timeout=3)
+        receive(self._barrier, "the barrier query").drop()  # finalised without a reply
+        assert list(pending) == []
+
+    def poll(self, max_commands: int = 16) -> list[Command]:
+        """One :meth:`RobotLink.poll`, once every command sent so far has arrived."""
+        self.delivered()
+        return self.link.poll(max_commands)
 
     def close(self) -> None:
+        self._alive.undeclare()
         self.session.close()
+        self._barrier.undeclare()
         self.link.close()
+
+
+def receive(source: zenoh.Subscriber | zenoh.Queryable, what: str, timeout: float = 5.0) -> Any:
+    """The next item of a FIFO-channel subscriber or queryable, waiting up to ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    while (item := source.try_recv()) is None:
+        if time.monotonic() > deadline:
+            raise AssertionError(f"{what} did not arrive within {timeout} s")
+        time.sleep(0.001)
+    return item
 
 
 def raw_get(

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import time
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -38,7 +37,7 @@ def test_ack_carries_the_tick_and_the_resulting_state(
 def test_empty_payload_means_no_arguments(bare: Callable[..., BareLink]) -> None:
     rig = bare()
     pending = rig.session.get("gaitd/hexapod/cmd/stop", timeout=3)  # no payload at all
-    (command,) = rig.poll(1)
+    (command,) = rig.poll()
     assert (command.verb, command.args) == ("stop", {})
     command.accept(5, {"mode": "stand"})
     assert replies(pending) == [(True, {"ok": True, "tick": 5, "state": {"mode": "stand"}})]
@@ -49,7 +48,7 @@ def test_reject_sends_one_error_reply_and_a_second_answer_is_a_bug(
 ) -> None:
     rig = bare()
     pending = rig.send("walk")
-    (command,) = rig.poll(1)
+    (command,) = rig.poll()
     command.reject("in estop: send 'clear' first")
     with pytest.raises(RuntimeError, match="already answered"):
         command.accept(1, {})
@@ -62,7 +61,7 @@ def test_a_command_the_service_forgets_is_refused_at_the_next_poll(
 ) -> None:
     rig = bare()
     pending = rig.send("stand")
-    (forgotten,) = rig.poll(1)
+    (forgotten,) = rig.poll()
     assert rig.link.poll(4) == []
     assert forgotten.answered
     ((ok, body),) = replies(pending)
@@ -73,11 +72,11 @@ def test_a_command_the_service_forgets_is_refused_at_the_next_poll(
 def test_max_commands_leaves_the_rest_queued_in_order(bare: Callable[..., BareLink]) -> None:
     rig = bare(command_burst=50)
     pending = [rig.send("heading", json.dumps({"heading": i / 10}).encode()) for i in range(6)]
-    first = rig.poll(2, max_commands=2)
+    first = rig.poll(max_commands=2)
     assert [c.args["heading"] for c in first] == [0.0, 0.1]
     for command in first:
         command.accept(1, {})
-    rest = rig.poll(4, max_commands=16)
+    rest = rig.poll()
     assert [c.args["heading"] for c in rest] == [0.2, 0.3, 0.4, 0.5]
     for command in rest:
         command.accept(2, {})
@@ -100,9 +99,9 @@ def test_one_poll_handles_a_bounded_number_of_queries(bare: Callable[..., BareLi
 def test_close_refuses_queued_and_unanswered_commands(bare: Callable[..., BareLink]) -> None:
     rig = bare()
     taken = rig.send("stand")
-    (command,) = rig.poll(1)
+    (command,) = rig.poll()
     queued = rig.send("walk")
-    time.sleep(0.2)  # let the query reach the robot's queue
+    rig.delivered()
     rig.link.close()
     assert command.answered
     for pending in (taken, queued):

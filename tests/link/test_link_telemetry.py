@@ -11,7 +11,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 import zenoh
-from linkrig import BareLink, TestRobot
+from linkrig import BareLink, TestRobot, receive
 
 from firmware_host.link.encoding import encode_json
 from firmware_host.link.rate import PeriodGate, TokenBucket
@@ -100,16 +100,16 @@ def test_unchanged_status_goes_out_once_per_second(bare: Callable[..., BareLink]
     rig = bare()
     subscriber = rig.session.declare_subscriber("gaitd/hexapod/status",
                                                 zenoh.handlers.FifoChannel(64))
-    time.sleep(0.2)
+    rig.delivered()  # the robot has the subscriber's declaration, sent before the barrier
     sent = [rig.link.status({"mode": "rest"}, now=t / 250) for t in range(1000)]  # 4 s
     sent_on_change = rig.link.status({"mode": "walk"}, now=1000 / 250)
     assert [k for k, s in enumerate(sent) if s] == [0, 250, 500, 750]
     assert sent_on_change
-    time.sleep(0.3)
-    modes = []
-    while (sample := subscriber.try_recv()) is not None:
-        modes.append(json.loads(sample.payload.to_bytes())["mode"])
-    assert modes == ["rest"] * 4 + ["walk"]
+    assert rig.link.status({"mode": "end"}, now=1001 / 250)  # a marker: the last one sent
+    modes: list[str] = []
+    while not modes or modes[-1] != "end":
+        modes.append(json.loads(receive(subscriber, "status").payload.to_bytes())["mode"])
+    assert modes == ["rest"] * 4 + ["walk", "end"]
     subscriber.undeclare()
 
 
@@ -117,12 +117,10 @@ def test_log_events_and_programming_errors(bare: Callable[..., BareLink]) -> Non
     rig = bare()
     subscriber = rig.session.declare_subscriber("gaitd/hexapod/log",
                                                 zenoh.handlers.FifoChannel(8))
-    time.sleep(0.2)
+    rig.delivered()  # the robot has the subscriber's declaration, sent before the barrier
     before = time.time()
     rig.link.log("warning", "servo 7 at 58 °C")
-    time.sleep(0.2)
-    sample = subscriber.try_recv()
-    assert sample is not None
+    sample = receive(subscriber, "the log event")
     event = json.loads(sample.payload.to_bytes())
     assert (event["level"], event["message"]) == ("warning", "servo 7 at 58 °C")
     assert before <= event["time"] <= time.time()
