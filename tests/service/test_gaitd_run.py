@@ -34,7 +34,8 @@ def _point_at(text: str, endpoints: dict[str, dict[str, str]]) -> str:
 
 
 def _torn_recording(path: Path) -> None:
-    """A real recording of the quadruped, cut at two thirds as a power loss would."""
+    """A real recording of the quadruped, cut at two thirds as a power loss would. Its
+    description rides out a CPU-starved simulator, as the run's own does."""
     whole = path.with_suffix(".whole.mcap")
     result = subprocess.run(
         [
@@ -42,8 +43,8 @@ def _torn_recording(path: Path) -> None:
             "-m",
             "firmware_host.cli",
             "sim",
-            "--robot",
-            "quadruped",
+            "--config",
+            str(tolerant_copy("quadruped", path.parent.parent)),
             "--duration",
             "1",
             "--no-network",

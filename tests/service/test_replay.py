@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import jsonschema
 import pytest
@@ -100,9 +101,15 @@ def test_recorded_sim_run_is_valid_replays_exactly_and_catches_a_change(
         names = {s.name for s in summary.schemas.values()}
         assert {"gaitd.Tick", "foxglove.Log", "foxglove.FrameTransform"} <= names
         checked = 0
+        validators: dict[int, Any] = {}  # one checked validator per schema, not one a message
         for schema, channel, message in reader.iter_messages():
             assert schema is not None
-            jsonschema.validate(json.loads(message.data), json.loads(schema.data))
+            if schema.id not in validators:
+                body = json.loads(schema.data)
+                validator_class = jsonschema.validators.validator_for(body)
+                validator_class.check_schema(body)
+                validators[schema.id] = validator_class(body)
+            validators[schema.id].validate(json.loads(message.data))
             checked += channel.topic == "/tick"
         assert checked > 200
 
