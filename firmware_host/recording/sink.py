@@ -67,13 +67,19 @@ class McapSink:
 
     def write(self, topic: str, ns: int, message: dict[str, Any]) -> None:
         """Add one message to the current file (``ns``: log time, ns since the epoch)."""
-        assert self._writer is not None
+        assert self._writer is not None and self._stream is not None
         self._sequence += 1
         data = json.dumps(message, separators=(",", ":"), allow_nan=False).encode()
         self._writer.add_message(self._channels[topic], log_time=ns, data=data,
                                  publish_time=ns, sequence=self._sequence)
         self.counts[topic] += 1
-        if self._chunk_open_since is None:
+        if self._stream.tell() >= self._config.rotate_bytes:
+            # Here, not only in service(): a recorder that was starved of CPU drains a
+            # long backlog before its next service(), and the file would outgrow its size
+            # by that whole backlog instead of by one chunk.
+            self._finish()
+            self._open_next()
+        elif self._chunk_open_since is None:
             self._chunk_open_since = time.monotonic()
 
     def seconds_to_flush(self) -> float:

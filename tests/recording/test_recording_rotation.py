@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import hashlib
 import re
 from collections.abc import Callable
 from pathlib import Path
 
 from recording_driver import SyntheticLoop
 
+from firmware_host.recording.messages import log_message
 from firmware_host.recording.reader import read_recording
 from firmware_host.recording.recorder import Recorder
+from firmware_host.recording.records import RecordLayout
+from firmware_host.recording.sink import McapSink, SinkConfig
 
 Start = Callable[..., Recorder]
 
@@ -55,3 +59,22 @@ def test_files_rotate_by_time(start_recorder: Start, tmp_path: Path,
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
         Path(f).name for f in summary.files)
     _check_series(summary.files, 600, hexapod[1])
+
+
+def test_a_file_rotates_within_one_chunk_even_when_a_long_backlog_is_written_at_once(
+    tmp_path: Path, hexapod: tuple[RecordLayout, str]
+) -> None:
+    """A starved recorder process drains seconds of frames before it next calls
+    ``service()``: the size bound must hold per chunk written, not per batch."""
+    layout, toml = hexapod
+    sink = McapSink(SinkConfig(str(tmp_path / "run.mcap"), layout, toml, "test", 0,
+                               rotate_bytes=60_000, rotate_seconds=1e9, chunk_size=16_384))
+    for k in range(3000):  # one backlog, no service() in between; ~300 kB compressed
+        text = hashlib.sha256(str(k).encode()).hexdigest() * 2
+        sink.write("/log", k * 1000, log_message(k * 1000, 2, "test", text))
+    sink.service()
+    sink.close()
+    assert len(sink.files) >= 3
+    for name in sink.files[:-1]:
+        assert 60_000 <= Path(name).stat().st_size < 60_000 + 64_000  # one chunk of slack
+    assert sum(len(read_recording(name).logs) for name in sink.files) == 3000
