@@ -6,6 +6,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.slow  # end-to-end: real processes, seconds of walking
+
 BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_tuning.py"
 
 

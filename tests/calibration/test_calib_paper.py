@@ -72,6 +72,7 @@ def test_a_short_run_records_every_tick_and_a_bad_schedule_is_refused() -> None:
         simulate("hexapod", [("wave", 0.1)], controller="matsuoka")
 
 
+@pytest.mark.slow
 def test_gaitd_bench_paper_quick_writes_the_report_and_prints_its_tables(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "report"

@@ -8,9 +8,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_imu.py"
 
 
+@pytest.mark.slow
 def test_quick_run_prints_the_table() -> None:
     result = subprocess.run(
         [sys.executable, str(BENCH), "--quick"], capture_output=True, text=True, check=False

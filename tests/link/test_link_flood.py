@@ -14,9 +14,12 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import pytest
 from linkrig import RATE_HZ, TestRobot
 
 from firmware_host.link import OperatorLink
+
+pytestmark = pytest.mark.slow  # end-to-end: real processes, seconds of walking
 
 FLOOD_HZ = 1000
 FLOOD_S = 5.0

@@ -83,6 +83,7 @@ def hold(robot: TestRobot, lease: float) -> subprocess.Popen[str]:
     )
 
 
+@pytest.mark.slow
 def test_cmd_hold_renews_until_ctrl_c_then_stops(robot: TestRobot) -> None:
     process = hold(robot, 0.5)
     try:
@@ -101,6 +102,7 @@ def test_cmd_hold_renews_until_ctrl_c_then_stops(robot: TestRobot) -> None:
     assert robot.lease_expiries == 0
 
 
+@pytest.mark.slow
 def test_robot_stands_when_the_holding_operator_dies(robot: TestRobot) -> None:
     process = hold(robot, 0.5)
     try:

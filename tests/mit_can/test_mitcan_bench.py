@@ -6,6 +6,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.slow  # end-to-end: real processes, seconds of walking
+
 ROOT = Path(__file__).resolve().parents[2]
 
 

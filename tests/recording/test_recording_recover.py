@@ -26,6 +26,7 @@ from firmware_host.recording.recover import is_torn, recover, recover_torn_files
 DRIVER = Path(__file__).with_name("recording_driver.py")
 
 
+@pytest.mark.slow
 def test_sigkill_mid_run_then_recover_keeps_99_percent_of_the_ticks(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     torn = tmp_path / "killed.mcap"

@@ -62,6 +62,7 @@ def _torn_recording(path: Path) -> None:
     whole.unlink()
 
 
+@pytest.mark.slow
 def test_gaitd_run_stands_walks_records_and_walks_down_on_sigterm(tmp_path: Path) -> None:
     config = tolerant_copy("hexapod", tmp_path)
     recordings = tmp_path / "recordings"

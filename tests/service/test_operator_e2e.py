@@ -14,6 +14,8 @@ from pathlib import Path
 import pytest
 from simrun import tolerant_copy
 
+pytestmark = pytest.mark.slow  # end-to-end: real processes, seconds of walking
+
 
 def _free_port() -> int:
     with socket.socket() as s:

@@ -88,6 +88,7 @@ def _alter_attitude(source: Path, target: Path) -> int:
     return altered
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("robot", ["hexapod", "quadruped"])
 def test_recorded_sim_run_is_valid_replays_exactly_and_catches_a_change(
     robot: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # end-to-end: real processes, seconds of walking
+
 BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_service.py"
 
 

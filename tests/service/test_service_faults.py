@@ -5,11 +5,14 @@ from __future__ import annotations
 import time
 from typing import Any
 
+import pytest
 from simrun import run_sim, shipped
 
 from firmware_host.description.model import FaultPolicy
 from firmware_host.service import Service, walk_when_standing
 from firmware_host.simulation import SimulatedRobot
+
+pytestmark = pytest.mark.slow  # end-to-end: real processes, seconds of walking
 
 
 def test_silent_motor_mid_walk_estops_within_the_bound_and_the_loop_runs_on() -> None:

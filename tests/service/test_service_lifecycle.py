@@ -18,6 +18,8 @@ from simrun import run_sim, shipped, tolerant_copy
 from firmware_host.service import Service, walk_when_standing
 from firmware_host.simulation import SimulatedRobot
 
+pytestmark = pytest.mark.slow  # end-to-end: real processes, seconds of walking
+
 
 def test_sd_notify_ready_before_watchdog_and_pings_twice_per_interval(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch

@@ -13,6 +13,8 @@ from firmware_host.app import layout_of
 from firmware_host.service import walk_when_standing
 from firmware_host.simulation import POWER_UP_FOLD
 
+pytestmark = pytest.mark.slow  # end-to-end: real processes, seconds of walking
+
 QUANTUM = math.radians(0.24)  # one LX-224HV position unit
 
 

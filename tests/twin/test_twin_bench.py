@@ -7,6 +7,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.slow  # end-to-end: real processes, seconds of walking
+
 BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_twin.py"
 
 

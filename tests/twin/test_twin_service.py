@@ -29,6 +29,7 @@ def _tolerant_hexapod(directory: Path) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_gaitd_sim_physics_runs_end_to_end(tmp_path: Path) -> None:
     config = _tolerant_hexapod(tmp_path)
     done = subprocess.run(
@@ -42,6 +43,7 @@ def test_gaitd_sim_physics_runs_end_to_end(tmp_path: Path) -> None:
     assert "final mode unloaded" in done.stdout
 
 
+@pytest.mark.slow
 def test_the_service_walks_the_twin_forward() -> None:
     description = replace(load_description(shipped_description_path("hexapod")),
                           faults=FaultPolicy(silent_ticks_to_estop=1000))
