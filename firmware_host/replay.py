@@ -79,7 +79,7 @@ def verify(recording: Recording) -> VerifyResult:
         if k == 0:
             raise RecordingError("the controller ran on the first tick: no previous target")
         safety.reset(ticks.target[k - 1])
-        safe = safety.apply(out.position[0], float(ticks.dt[k]))
+        safe = safety.apply(out.position[0], out.velocity[0], float(ticks.dt[k])).position
         replayed += 1
         checks = [("joint", joint_names, "target", ticks.target[k], safe)]
         checks += [

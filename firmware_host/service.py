@@ -149,7 +149,7 @@ class Service:
 
         self._shutdown_step()
         target, velocity = self._control(dt)  # 3. control
-        safe = self.safety.apply(target, dt)  # 4. safety
+        safe, velocity = self.safety.apply(target, velocity, dt)  # 4. safety
         self._write(safe, velocity, now)  # 5. write
         self.links.publish(self, timing, safe)  # 6. publish, record
         self._watchdog.tick(now)  # 7. notify
