@@ -1,8 +1,9 @@
 """Joint buses for the loop: each driver adapted to :class:`~firmware_host.hardware.JointBus`.
 
-``open_hardware`` turns a robot description into open, armed devices. Opening may block
-(MIT motors are armed with their safe enable sequence); after it returns, nothing here
-blocks until ``close``.
+``open_hardware`` turns a robot description into open devices that may read but not move:
+MIT motors stay in MENU state and LX-224HV servos unloaded until
+:meth:`~firmware_host.hardware.Hardware.arm`, which the service calls once init has read
+every position (issue 11 item 6). Opening and arming may block; nothing else here does.
 """
 
 from __future__ import annotations
@@ -25,9 +26,36 @@ from firmware_host.hardware import Hardware, JointBus
 
 FloatArray = npt.NDArray[np.float64]
 
-# Consecutive unanswered reads before an LX-224HV servo counts as not responding; with the
-# time condition in ``LxJointBus.lost`` this keeps a brief CPU stall from reading as a fault.
-LX_MISS_LIMIT = 3
+# How long each step of the MIT enable sequence waits for every motor's reply [s].
+MIT_ARM_TIMEOUT_S = 1.0
+
+
+def motor_joint(j: JointDescription) -> MotorJoint:
+    """The MIT driver's view of a described joint; ValueError if the driver refuses it."""
+    return MotorJoint(
+        can_id=j.device_id,
+        name=j.name,
+        lower=j.lower,
+        upper=j.upper,
+        kp=j.kp,
+        kd=j.kd,
+        model=j.motor_model,
+        sign=j.sign,
+        zero_offset=j.zero_offset,
+        reply_length=j.reply_length,
+    )
+
+
+def servo_joint(j: JointDescription) -> ServoJoint:
+    """The LX-224HV driver's view of a described joint; ValueError if the driver refuses it."""
+    return ServoJoint(
+        servo_id=j.device_id,
+        name=j.name,
+        center_units=j.center_units,
+        direction=j.sign,
+        lower=j.lower,
+        upper=j.upper,
+    )
 
 
 def _placement(
@@ -39,40 +67,27 @@ def _placement(
 
 
 class MitJointBus:
-    """MIT-protocol motors on one CAN bus (drivers.mit_can), armed at construction."""
+    """MIT-protocol motors on one CAN bus (drivers.mit_can).
+
+    Disarmed (MENU state) until :meth:`arm`: each tick then only asks for the motors'
+    state with zero-gain frames, which move nothing.
+    """
 
     def __init__(
         self,
         bus: BusDescription,
         joints: Sequence[tuple[int, JointDescription]],
         can_bus: can.BusABC,
-        silent_ticks: int,
-        enable_timeout: float = 1.0,
+        arm_timeout: float = MIT_ARM_TIMEOUT_S,
     ) -> None:
         self.name, self.indices, self.joint_names = _placement(bus, joints)
-        motors = [
-            MotorJoint(
-                can_id=j.device_id,
-                name=j.name,
-                lower=j.lower,
-                upper=j.upper,
-                kp=j.kp,
-                kd=j.kd,
-                model=j.motor_model,
-                sign=j.sign,
-                zero_offset=j.zero_offset,
-                reply_length=j.reply_length,
-            )
-            for _, j in joints
-        ]
         self._lower = np.array([j.lower for _, j in joints])
         self._upper = np.array([j.upper for _, j in joints])
         self._can = can_bus
-        self.driver = MitCanDriver(can_bus, motors, name=bus.name)
-        self._zeros = np.zeros(len(motors))
-        self._limp = False
-        self._silent_ticks = silent_ticks
-        self.driver.enable(timeout=enable_timeout)
+        self.driver = MitCanDriver(can_bus, [motor_joint(j) for _, j in joints], name=bus.name)
+        self._zeros = np.zeros(len(joints))
+        self._limp = True  # no walking gains until armed
+        self._arm_timeout = arm_timeout
 
     def collect(self, now: float) -> None:
         self.driver.collect(now)
@@ -84,13 +99,20 @@ class MitJointBus:
             self.driver.send(position, velocity, now)
 
     def write_passive(self, now: float) -> None:
+        if not self.driver.enabled:
+            self.driver.poll(now)
+            return
         hold = np.clip(np.nan_to_num(self.positions, nan=0.0), self._lower, self._upper)
         if self._limp:
             self.driver.send(hold, self._zeros, now, kp=0.0, kd=0.0)
         else:
             self.driver.send(hold, self._zeros, now)
 
-    def load(self) -> None:
+    def arm(self) -> None:
+        """Enter motor mode with the gains ramped up at the measured positions (blocking);
+        motors already in motor mode just take their walking gains again."""
+        if not self.driver.enabled:
+            self.driver.enable(timeout=self._arm_timeout)
         self._limp = False
 
     def unload(self) -> None:
@@ -105,15 +127,12 @@ class MitJointBus:
             [-np.inf if m.last_reply is None else m.last_reply for m in self.driver.health.motors]
         )
 
-    def lost(self) -> list[str]:
-        health = self.driver.health
-        if health.bus.bus_off:
-            return [f"{m.name} (bus {self.name} off)" for m in health.motors]
-        return [
-            m.name
-            for m in health.motors
-            if m.last_reply is None or m.consecutive_silent >= self._silent_ticks
-        ]
+    def waiting_since(self) -> FloatArray:
+        motors = self.driver.health.motors
+        return np.array([np.nan if m.waiting_since is None else m.waiting_since for m in motors])
+
+    def bus_fault(self) -> str | None:
+        return f"bus {self.name} off" if self.driver.health.bus.bus_off else None
 
     def close(self) -> None:
         try:
@@ -138,7 +157,8 @@ def _open_can(bus: BusDescription) -> can.BusABC:
 
 
 def open_hardware(description: RobotDescription) -> Hardware:
-    """Open every bus and the IMU of ``description``; close what was opened on failure."""
+    """Open every bus and the IMU of ``description``, disarmed; close what was opened on
+    failure."""
     opened: list[JointBus] = []
     imu: ImuReader | None = None
     try:
@@ -147,18 +167,12 @@ def open_hardware(description: RobotDescription) -> Hardware:
             if bus.type == "mit_can":
                 can_bus = _open_can(bus)
                 try:
-                    opened.append(
-                        MitJointBus(bus, joints, can_bus, description.faults.silent_ticks_to_estop)
-                    )
+                    opened.append(MitJointBus(bus, joints, can_bus))
                 except BaseException:
                     can_bus.shutdown()
                     raise
             else:
-                opened.append(
-                    _open_lx224(
-                        bus, joints, description.rate_hz, description.faults.silent_ticks_to_estop
-                    )
-                )
+                opened.append(LxJointBus(bus, joints, tick_period=1.0 / description.rate_hz))
         if description.imu is not None:
             d = description.imu
             imu = ImuReader(
@@ -179,51 +193,26 @@ def open_hardware(description: RobotDescription) -> Hardware:
         raise
 
 
-def _open_lx224(
-    bus: BusDescription,
-    joints: Sequence[tuple[int, JointDescription]],
-    rate_hz: float,
-    silent_ticks: int,
-) -> LxJointBus:
-    return LxJointBus(bus, joints, tick_period=1.0 / rate_hz, silent_ticks=silent_ticks)
-
-
 class LxJointBus:
-    """LX-224HV servos on one serial port (drivers.lx224)."""
+    """LX-224HV servos on one serial port (drivers.lx224); unloaded until :meth:`arm`."""
 
     def __init__(
         self,
         bus: BusDescription,
         joints: Sequence[tuple[int, JointDescription]],
         tick_period: float,
-        silent_ticks: int,
     ) -> None:
         self.name, self.indices, self.joint_names = _placement(bus, joints)
-        self._now = 0.0
-        self._silent_s = silent_ticks * tick_period
-        servos = [
-            ServoJoint(
-                servo_id=j.device_id,
-                name=j.name,
-                center_units=j.center_units,
-                direction=j.sign,
-                lower=j.lower,
-                upper=j.upper,
-            )
-            for _, j in joints
-        ]
         echo = {"auto": "auto", "on": True, "off": False}[bus.echo]
         self.driver = LX224Bus(
             bus.port,
-            servos,
+            [servo_joint(j) for _, j in joints],
             baud=bus.baud,
             echo=echo,  # type: ignore[arg-type]
             tick_period=tick_period,
-            miss_limit=LX_MISS_LIMIT,
         )
 
     def collect(self, now: float) -> None:
-        self._now = now
         self.driver.collect(now)
 
     def write(self, position: FloatArray, velocity: FloatArray, now: float) -> None:
@@ -232,7 +221,7 @@ class LxJointBus:
     def write_passive(self, now: float) -> None:
         self.driver.read_only(now)
 
-    def load(self) -> None:
+    def arm(self) -> None:
         self.driver.load_all()
 
     def unload(self) -> None:
@@ -245,19 +234,12 @@ class LxJointBus:
     def last_seen(self) -> FloatArray:
         return np.array([h.last_seen for h in self.driver.health])
 
-    def lost(self) -> list[str]:
-        if self.driver.transport_error is not None:
-            return [
-                f"{n} (port {self.driver.url}: {self.driver.transport_error})"
-                for n in self.joint_names
-            ]
-        # Round-robin reads visit each servo only every few ticks at high rates, so a servo
-        # counts as lost by time: silent for ``silent_ticks`` ticks after having answered.
-        return [
-            h.name
-            for h in self.driver.health
-            if h.replies > 0 and not h.responding and self._now - h.last_seen > self._silent_s
-        ]
+    def waiting_since(self) -> FloatArray:
+        return np.array([h.unanswered_since for h in self.driver.health])
+
+    def bus_fault(self) -> str | None:
+        error = self.driver.transport_error
+        return None if error is None else f"port {self.driver.url}: {error}"
 
     def close(self) -> None:
         self.driver.close()

@@ -128,8 +128,9 @@ class DeadlineClock:
         """
         now = time.monotonic_ns()
         if self._t0_ns is None:
-            self._t0_ns = self._prev_wake_ns = now
-            return TickTiming(0, now, now, 0, self._period_ns / 1e9, 0)
+            self._t0_ns = now - self._index * self._period_ns
+            self._prev_wake_ns = now
+            return TickTiming(self._index, now, now, 0, self._period_ns / 1e9, 0)
         period = self._period_ns
         index = self._index + 1
         deadline = self._t0_ns + index * period
@@ -148,6 +149,13 @@ class DeadlineClock:
         self._index = index
         self._prev_wake_ns = wake
         return TickTiming(index, deadline, wake, wake - deadline, dt_s, skipped)
+
+    def restart(self) -> None:
+        """Start the deadlines afresh at the next :meth:`wait`, which returns at once like
+        the first: after a deliberate blocking step between ticks (arming the motors), which
+        is neither an overrun nor time the controller should integrate over. Tick numbers
+        and counters go on."""
+        self._t0_ns = None
 
     def _sleep_until(self, deadline_ns: int) -> None:
         ts = self._ts

@@ -2,9 +2,17 @@
 
 The service calls :class:`Hardware` once per tick stage (collect, write) and never blocks
 on a device; device faults come back as status values (:meth:`Hardware.lost_joints`,
-:meth:`Hardware.attitude` returning ``None``) that the fault policy reads. Blocking
-sequences (arming MIT motors, disarming them) happen only in :meth:`Hardware.open` and
-:meth:`Hardware.close`, outside the tick.
+:meth:`Hardware.imu_fault`) that the fault policy reads. Blocking sequences happen only
+outside the tick: :meth:`Hardware.arm` (every bus type on the same step, once init has
+read every position) and :meth:`Hardware.close`.
+
+One rule decides that a joint is lost, whatever its bus (issue 11 item 7): it has answered
+before, and a request to it has gone unanswered for longer than the description's
+``[faults] silent_seconds_to_estop``. Time, not ticks or missed reads, because the buses
+ask at different cadences (an MIT motor every tick, an LX-224HV servo on its turn of a
+round robin); counted from the request, not from the latest reply, so that a host that
+stalled or blocked (arming another bus), and so asked nobody, does not blame the devices.
+Joints that never answered are init's to report (``Service``, ``INIT_TIMEOUT_S``).
 
 Joint vectors are in the description's joint order, in joint radians.
 """
@@ -12,6 +20,8 @@ Joint vectors are in the description's joint order, in joint radians.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor, wait
+from dataclasses import dataclass
 from types import TracebackType
 from typing import Protocol
 
@@ -19,10 +29,22 @@ import numpy as np
 import numpy.typing as npt
 
 from controllers.locomotion import Attitude
+from drivers.errors import DeviceError
 from drivers.imu.reader import ImuReader
 from firmware_host.description.model import RobotDescription
 
 FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class DeviceFault:
+    """Why one joint (or the IMU, named ``imu``) cannot be trusted now."""
+
+    joint: str
+    reason: str
+
+    def __str__(self) -> str:
+        return f"{self.joint}: {self.reason}"
 
 
 class JointBus(Protocol):
@@ -35,12 +57,13 @@ class JointBus(Protocol):
     def collect(self, now: float) -> None: ...
     def write(self, position: FloatArray, velocity: FloatArray, now: float) -> None: ...
     def write_passive(self, now: float) -> None: ...
-    def load(self) -> None: ...
+    def arm(self) -> None: ...
     def unload(self) -> None: ...
     @property
     def positions(self) -> FloatArray: ...
-    def last_seen(self) -> FloatArray: ...
-    def lost(self) -> list[str]: ...
+    def last_seen(self) -> FloatArray: ...  # per joint, time of the latest reply [s]
+    def waiting_since(self) -> FloatArray: ...  # oldest request unanswered since; NaN: none
+    def bus_fault(self) -> str | None: ...  # the whole bus is gone, and why
     def close(self) -> None: ...
 
 
@@ -66,6 +89,8 @@ class Hardware:
             raise ValueError("every joint must be on exactly one bus")
         self._positions = np.full(self.n_joints, np.nan)
         self._attitude: Attitude | None = None
+        self._silent_s = description.faults.silent_seconds_to_estop
+        self._now = -np.inf
 
     # ---------------------------------------------------------------- the tick
     def serve(self, deadline: float) -> None:
@@ -75,6 +100,7 @@ class Hardware:
 
     def collect(self, now: float) -> None:
         """DESIGN §2 step 1: drain every receive buffer without blocking."""
+        self._now = now
         for bus in self.buses:
             bus.collect(now)
             self._positions[bus.indices] = bus.positions
@@ -97,9 +123,34 @@ class Hardware:
         for bus in self.buses:
             bus.write_passive(now)
 
-    def load(self) -> None:
+    def arm(
+        self, keepalive: Callable[[], object] = lambda: None, every: float = 0.05
+    ) -> list[DeviceFault]:
+        """Give every joint torque: MIT motors run their enable sequence (blocking, gains
+        ramped up at the measured positions), LX-224HV servos are loaded. Outside the
+        tick, once every position is known. Returns the buses that refused, and why.
+
+        The buses share nothing, so they arm side by side, one thread each, while the
+        calling thread runs ``keepalive()`` every ``every`` s (the systemd watchdog)."""
+        failed = []
+        with ThreadPoolExecutor(max(1, len(self.buses)), thread_name_prefix="gaitd-arm") as pool:
+            arming = {pool.submit(bus.arm): bus for bus in self.buses}
+            pending = set(arming)
+            while pending:
+                keepalive()
+                _, pending = wait(pending, timeout=every)
+            keepalive()
+        for future, bus in arming.items():
+            err = future.exception()
+            if isinstance(err, DeviceError):
+                failed.append(DeviceFault(bus.name, f"not armed: {err}"))
+            elif err is not None:
+                raise err
         for bus in self.buses:
-            bus.load()
+            fresh = bus.positions
+            known = np.isfinite(fresh)
+            self._positions[bus.indices[known]] = fresh[known]
+        return failed
 
     def unload(self) -> None:
         for bus in self.buses:
@@ -127,8 +178,33 @@ class Hardware:
             if not seen >= t
         ]
 
-    def lost_joints(self) -> list[str]:
-        return [name for bus in self.buses for name in bus.lost()]
+    def lost_joints(self) -> list[DeviceFault]:
+        """The joints lost as of the last :meth:`collect` (the rule in the module docstring),
+        and every joint of a bus that is gone."""
+        lost = []
+        for bus in self.buses:
+            gone = bus.bus_fault()
+            if gone is not None:
+                lost += [DeviceFault(name, gone) for name in bus.joint_names]
+                continue
+            answered = np.isfinite(bus.last_seen())
+            waited = self._now - bus.waiting_since()  # NaN: nothing outstanding
+            for name, ever, silent_for in zip(bus.joint_names, answered, waited, strict=True):
+                if ever and silent_for > self._silent_s:
+                    lost.append(DeviceFault(name, f"no reply for {silent_for:.3f} s"))
+        return lost
+
+    def imu_fault(self) -> DeviceFault | None:
+        """Why the last :meth:`collect` had no fresh attitude, worded like a joint's fault;
+        None when it had one (or there is no IMU)."""
+        if self.imu is None or self._attitude is not None:
+            return None
+        if self.imu.fault is not None:
+            return DeviceFault("imu", self.imu.fault)
+        reading = self.imu.attitude
+        if reading is None:
+            return DeviceFault("imu", "no attitude yet")
+        return DeviceFault("imu", f"no attitude for {self._now - reading.timestamp:.3f} s")
 
     def attitude(self) -> Attitude | None:
         """Body attitude for the feedback as of the last :meth:`collect`, or ``None`` when

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import signal
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from types import FrameType
 
@@ -18,7 +18,7 @@ from controllers.locomotion import Attitude, Command, Locomotion
 from firmware_host.clock import DeadlineClock, LoopSnapshot, LoopStats, TickTiming
 from firmware_host.commanding import CommandRefusedError, Intent, apply_command
 from firmware_host.description.model import RobotDescription
-from firmware_host.hardware import Hardware
+from firmware_host.hardware import DeviceFault, Hardware
 from firmware_host.modes import DRIVEN_MODES, Event, Mode, next_mode
 from firmware_host.ramp import PoseRamp
 from firmware_host.safety import SafetyStage
@@ -85,7 +85,10 @@ class Service:
         self._init_t = 0.0  # service time when init began
         self.now = 0.0
         self._shutdown_started: float | None = None
-        self._imu_was_stale = False
+        self._arm_pending = False  # init has every position: arm after this tick
+        self._armed = False  # the joints have torque (armed and not unloaded since)
+        self._faults: list[dict[str, object]] = []  # what stopped the robot, until clear
+        self._imu_fault: dict[str, object] | None = None  # while the IMU is stale
 
     # ----------------------------------------------------------------- life cycle
     def run(
@@ -109,6 +112,10 @@ class Service:
                 self._tick(timing)
                 work_ns = time.monotonic_ns() - timing.wake_ns
                 self.stats.record(timing, work_ns)
+                if self._arm_pending:
+                    began = time.monotonic()
+                    self._arm()
+                    start += time.monotonic() - began  # ``duration`` is time in the loop
                 if self._shutdown_started is not None and self.mode in (Mode.UNLOADED, Mode.ESTOP):
                     break
         finally:
@@ -141,6 +148,7 @@ class Service:
         dt = timing.dt_s
         self.t += dt
         self.hardware.collect(now)  # 1. collect
+        self._apply_fault_policy()  # before anything is written: a lost joint gets no target
         for command in self.links.poll_commands():  # 2. commands
             command.answer(*self.command(command.verb, command.args))
         if self.links.lease_expired(now) and self.mode is Mode.WALK:
@@ -153,7 +161,6 @@ class Service:
         self._write(safe, velocity, now)  # 5. write
         self.links.publish(self, timing, safe)  # 6. publish, record
         self._watchdog.tick(now)  # 7. notify
-        self._apply_fault_policy()
         self.tick += 1
 
     def _control(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -161,18 +168,15 @@ class Service:
         self.tick_command = self.tick_attitude = None
         zero = np.zeros_like(self.stand_pose)
         if self.mode is Mode.INIT:
-            if self.t - self._init_t > INIT_TIMEOUT_S:
-                silent = self.hardware.unseen_since(self._init_since)
-                self._fault(f"no reply from {', '.join(silent)} within {INIT_TIMEOUT_S:g} s")
-                return self.safety.last, zero
             if self.hardware.fresh_since(self._init_since):
-                start = self.hardware.positions
-                self.safety.reset(start)
-                self._ramp = PoseRamp(
-                    self.safety.last, self.stand_pose, self.description.standup_seconds
+                self._arm_pending = True  # outside the tick, see _arm
+            elif self.t - self._init_t > INIT_TIMEOUT_S:
+                self._fault(
+                    [
+                        DeviceFault(name, f"no reply within {INIT_TIMEOUT_S:g} s of init")
+                        for name in self.hardware.unseen_since(self._init_since)
+                    ]
                 )
-                self._transition(Event.READY)
-                self.hardware.load()
             return self.safety.last, zero
         if self.mode in (Mode.STANDUP, Mode.REST) and self._ramp is not None:
             pose = self._ramp.step(dt)
@@ -193,18 +197,40 @@ class Service:
 
     def attitude(self) -> Attitude | None:
         reading = self.hardware.attitude()
-        stale = reading is None
-        if stale != self._imu_was_stale:
-            self._imu_was_stale = stale
-            self._log(
-                "warning" if stale else "info",
-                "IMU stale: feedback off, walking on" if stale else "IMU back: feedback on",
-            )
+        fault = self.hardware.imu_fault() if reading is None else None
+        if (fault is None) != (self._imu_fault is None):
+            if fault is not None:
+                self._imu_fault = _fault_entry(fault, time.time())
+                self._log("warning", f"{fault}; feedback off, walking on")
+            else:
+                self._imu_fault = None
+                self._log("info", "imu: attitude back; feedback on")
+            self.links.status_changed(self)
         return reading
+
+    def _arm(self) -> None:
+        """Give the joints torque, between ticks (it blocks), once init has read every
+        position; then stand up from where they are. Every bus type arms on this step."""
+        self._arm_pending = False
+        if self.mode is not Mode.INIT:
+            return  # an estop or shutdown came first
+        try:
+            failed = self.hardware.arm(lambda: self._watchdog.tick(time.monotonic()))
+        finally:
+            self.clock.restart()  # the time spent arming is neither an overrun nor dt
+        self._armed = True
+        self.safety.reset(self.hardware.positions)
+        if failed:
+            self._fault(failed)
+            return
+        self._ramp = PoseRamp(self.safety.last, self.stand_pose, self.description.standup_seconds)
+        self._transition(Event.READY)
 
     def _write(self, safe: np.ndarray, velocity: np.ndarray, now: float) -> None:
         if self.mode in DRIVEN_MODES or (
-            self.mode is Mode.ESTOP and self.description.faults.estop_action == "hold"
+            self.mode is Mode.ESTOP
+            and self._armed
+            and self.description.faults.estop_action == "hold"
         ):
             self.hardware.write(safe, velocity, now)
         else:
@@ -233,13 +259,18 @@ class Service:
         return True, self.tick, state
 
     def state(self) -> dict[str, object]:
-        return {"mode": self.mode.value, **self.intent.as_dict()}
+        """Mode, the command in force and the active faults: each ``{"joint", "reason",
+        "since"}`` (wall-clock s), kept from an estop until ``clear``; the IMU's while stale."""
+        faults = self._faults if self._imu_fault is None else [*self._faults, self._imu_fault]
+        return {"mode": self.mode.value, **self.intent.as_dict(), "faults": faults}
 
     def _transition(self, event: Event) -> None:
         self._enter(next_mode(self.mode, event))
 
     def _enter(self, mode: Mode) -> None:
         previous, self.mode = self.mode, mode
+        if previous is Mode.ESTOP and mode is not Mode.ESTOP:
+            self._faults = []  # only clear leaves estop
         if mode is Mode.INIT:
             self._init_since = self.now
             self._init_t = self.t
@@ -255,6 +286,7 @@ class Service:
             mode is Mode.ESTOP and self.description.faults.estop_action == "unload"
         ):
             self.hardware.unload()
+            self._armed = False
         self.notifier.status(f"mode {mode.value}")
         self.links.status_changed(self)
         self._log("info", f"mode {previous.value} -> {mode.value}")
@@ -277,22 +309,33 @@ class Service:
 
     # ----------------------------------------------------------------- faults
     def _apply_fault_policy(self) -> None:
+        """Read the state just collected, before anything is written (DESIGN §2): a joint
+        lost in this tick gets no new target in it. Init has its own rule (every joint
+        within INIT_TIMEOUT_S): nothing has torque yet, and devices may be slow to wake."""
         if self.mode in (Mode.ESTOP, Mode.UNLOADED):
             return
-        lost = self.hardware.lost_joints()
+        lost = self.hardware.lost_joints() if self.mode is not Mode.INIT else []
         if lost:
-            self._fault(f"no reply from {', '.join(lost)}")
+            self._fault(lost)
         overruns = self.stats.snapshot().overruns
         if overruns >= self.description.faults.overrun_burst and self.tick % self._ticks_per_s == 0:
             self._log("warning", f"{overruns} overruns in the last second")
 
-    def _fault(self, reason: str) -> None:
-        self.summary.faults.append(reason)
-        self._log("error", f"estop: {reason}")
+    def _fault(self, faults: Sequence[DeviceFault]) -> None:
+        text = "; ".join(map(str, faults))
+        self.summary.faults.append(text)
+        since = time.time()
+        self._faults = [_fault_entry(f, since) for f in faults]
+        self._log("error", f"estop: {text}")
         self._enter(Mode.ESTOP)
 
     def _log(self, level: str, message: str) -> None:
         self.links.log(self.t, level, message)
+
+
+def _fault_entry(fault: DeviceFault, since: float) -> dict[str, object]:
+    """A fault as the status carries it; ``since`` in wall-clock seconds."""
+    return {"joint": fault.joint, "reason": fault.reason, "since": since}
 
 
 def _controller_command(intent: Intent, walking: bool) -> Command:

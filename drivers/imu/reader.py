@@ -146,7 +146,7 @@ class ImuReader:
             data = self._port.read(waiting) if waiting else b""
         except OSError as err:  # serial.SerialException is an OSError
             self._io_errors += 1
-            self._fault = f"reading IMU port {self._url!r} failed: {err}"
+            self._fault = f"port {self._url}: {err}"  # worded like a joint bus's (issue 11)
             return
         self._fault = None
         if not data:

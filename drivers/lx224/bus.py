@@ -386,7 +386,7 @@ class LX224Bus:
                 return
             self._pending = None
             self._stats.replies_missed += 1
-            consecutive = self._health.miss(pending.index)
+            consecutive = self._health.miss(pending.index, pending.earliest)
             self._schedule.missed(pending.index, pending.command, consecutive)
             self._flush_partial(now)
         # A caller's ``now`` can be stale by a scheduling stall; a request that left later

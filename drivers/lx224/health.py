@@ -19,7 +19,8 @@ class ServoHealth:
     ``last_seen`` is on the caller's clock (the ``now`` passed in, seconds). ``responding``
     is False until the first reply and after ``miss_limit`` consecutive missed replies; a
     reply that comes after its timeout (``late_replies``) is used, but does not count as
-    answering.
+    answering. ``unanswered_since`` is when the reply to the oldest read missed since the
+    latest reply was due (NaN if none was missed), on the same clock.
     """
 
     servo_id: int
@@ -31,6 +32,7 @@ class ServoHealth:
     consecutive_missed: int
     checksum_errors: int
     last_seen: float
+    unanswered_since: float
     voltage_mv: float
     temperature_c: float
     over_temperature: bool
@@ -83,6 +85,7 @@ class HealthTracker:
         self.consecutive = np.zeros(n, dtype=np.int64)
         self.checksum_errors = np.zeros(n, dtype=np.int64)
         self.last_seen = np.full(n, np.nan)
+        self.unanswered_since = np.full(n, np.nan)
         self.vin_mv = np.full(n, np.nan)
         self.temperature_c = np.full(n, np.nan)
         self.transport_failed = False
@@ -90,13 +93,16 @@ class HealthTracker:
     def seen(self, index: int, now: float, in_time: bool) -> None:
         self.replies[index] += 1
         self.last_seen[index] = now
+        self.unanswered_since[index] = np.nan
         if in_time:
             self.consecutive[index] = 0
         else:
             self.late[index] += 1
 
-    def miss(self, index: int) -> int:
-        """Count a missed reply; returns the servo's consecutive misses."""
+    def miss(self, index: int, asked: float) -> int:
+        """Count a missed reply, due at ``asked``; returns the servo's consecutive misses."""
+        if np.isnan(self.unanswered_since[index]):
+            self.unanswered_since[index] = asked
         self.missed[index] += 1
         self.consecutive[index] += 1
         return int(self.consecutive[index])
@@ -122,6 +128,7 @@ class HealthTracker:
                     consecutive_missed=int(self.consecutive[i]),
                     checksum_errors=int(self.checksum_errors[i]),
                     last_seen=float(self.last_seen[i]),
+                    unanswered_since=float(self.unanswered_since[i]),
                     voltage_mv=vin,
                     temperature_c=temp,
                     over_temperature=not math.isnan(temp) and temp >= self.max_temperature_c,

@@ -7,8 +7,10 @@ motor-ID byte, :meth:`~MitCanDriver.send` writes one burst of command frames (st
 11-bit IDs). No python-can Notifier thread is involved. Device faults are counted in
 :attr:`~MitCanDriver.health`, never raised in the tick.
 
-Outside the tick, :meth:`~MitCanDriver.enable`, :meth:`~MitCanDriver.disable` and
-:meth:`~MitCanDriver.zero` run the blocking safe sequences of :mod:`.sequences`.
+Disarmed, :meth:`~MitCanDriver.poll` takes the place of ``send``: it reads the motors'
+state and commands nothing. Outside the tick, :meth:`~MitCanDriver.enable`,
+:meth:`~MitCanDriver.disable` and :meth:`~MitCanDriver.zero` run the blocking safe
+sequences of :mod:`.sequences`.
 """
 
 from __future__ import annotations
@@ -242,7 +244,18 @@ class MitCanDriver:
             frame(a, b, c, d, e)
             for frame, a, b, c, d, e in zip(self._framers, q, v, kps, kds, ts, strict=True)
         ]
-        self._write(frames)
+        self._write(frames, now)
+        self.last_send = now
+
+    def poll(self, now: float) -> None:
+        """Ask every motor for its state and command no torque (the tick while disarmed).
+
+        One zero-gain, zero-torque frame per motor at its measured position: harmless in
+        MENU state, where it also overwrites the stored command the firmware would replay
+        on entering motor mode, and limp in motor mode. Failed sends are counted in
+        :attr:`health`.
+        """
+        self._write(sequences.idle_frames(self), now)
         self.last_send = now
 
     # --- safe sequences (blocking, outside the tick) ---------------------------------
@@ -291,7 +304,7 @@ class MitCanDriver:
         self._drain(time.monotonic())
         for track in self._tracks:
             track.replies_this_collect = 0
-        self._write(frames)
+        self._write(frames, time.monotonic())
         deadline = time.monotonic() + timeout
         while True:
             answered = [t.replies_this_collect > 0 for t in self._tracks]
@@ -312,13 +325,15 @@ class MitCanDriver:
 
     # --- internals -------------------------------------------------------------------
 
-    def _write(self, frames: Sequence[bytes]) -> None:
+    def _write(self, frames: Sequence[bytes], now: float) -> None:
         bus, on_error = self._bus, self._bus_track.on_send_error
         for track, data in zip(self._tracks, frames, strict=True):
             msg = can.Message(
                 arbitration_id=track.joint.can_id, data=data, is_extended_id=False, check=False
             )
             track.expecting = True  # a failed send leaves the state as stale as a lost reply
+            if track.waiting_since is None:
+                track.waiting_since = now
             try:
                 bus.send(msg, timeout=0)
             except can.CanError as err:

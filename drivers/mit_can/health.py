@@ -11,7 +11,10 @@ reply names no request, so the driver judges by arrival):
 - *late*: a collect found more than one reply from the motor; the extra ones answered
   older bursts that had missed their own collect;
 - *responding*: the motor has replied, and not missed :data:`SILENT_LIMIT` bursts in a
-  row since (``consecutive_silent`` counts them).
+  row since (``consecutive_silent`` counts them);
+- *waiting since*: when the oldest burst still unanswered was sent (None when the latest
+  reply came after every burst); the service's one silence rule reads this
+  (``firmware_host.hardware``).
 
 Bus-level faults come from error frames (classes of Linux ``can/error.h``, mit-can.md §3)
 and from failed ``send``/``recv`` calls (ENOBUFS when the transmit queue is full).
@@ -43,7 +46,8 @@ CAN_ERR_CRTL_ACTIVE = 0x40
 class MotorHealth:
     """One motor's status; ``temperature`` [°C] and faults need 8-byte replies.
 
-    ``last_reply`` is the ``now`` [s] of the collect that brought the latest reply.
+    ``last_reply`` is the ``now`` [s] of the collect that brought the latest reply;
+    ``waiting_since`` the ``now`` [s] of the oldest burst sent after it, if any.
     """
 
     name: str
@@ -57,6 +61,7 @@ class MotorHealth:
     fault: str | None
     temperature: int | None
     last_reply: float | None
+    waiting_since: float | None
 
 
 @dataclass(frozen=True)
@@ -114,6 +119,7 @@ class MotorTrack:
         "temperature",
         "torque",
         "velocity",
+        "waiting_since",
     )
 
     def __init__(self, joint: MotorJoint) -> None:
@@ -138,6 +144,7 @@ class MotorTrack:
         self.consecutive_silent = 0
         self.replies_this_collect = 0
         self.expecting = False  # a command was sent (or tried) since the last collect
+        self.waiting_since: float | None = None  # oldest burst sent since the last reply
         self._raw = 0  # last raw 16-bit position code
         self._code: int | None = None  # unwrapped position code
 
@@ -164,6 +171,7 @@ class MotorTrack:
             self.temperature = data[6]
             self.error_code = data[7]
         self.last_reply = now
+        self.waiting_since = None
         self.replies_this_collect += 1
         return True
 
@@ -193,6 +201,7 @@ class MotorTrack:
             fault=None if self.error_code == 0 else error_name(self.error_code),
             temperature=self.temperature,
             last_reply=self.last_reply,
+            waiting_since=self.waiting_since,
         )
 
 

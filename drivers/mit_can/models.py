@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from types import MappingProxyType
 
 MAX_CAN_ID = 127  # the firmware's serial menu accepts IDs 0–127 (fsm.c)
+MIN_CAN_ID = 1  # ID 0 is CAN_MASTER, the host (mit-can.md §1)
 
 
 @dataclass(frozen=True)
@@ -85,8 +86,8 @@ class MotorJoint:
 
     def __post_init__(self) -> None:
         where = f"joint {self.name!r} (CAN ID {self.can_id})"
-        if not 1 <= self.can_id <= MAX_CAN_ID:
-            raise ValueError(f"{where}: can_id must be 1–{MAX_CAN_ID}")
+        if not MIN_CAN_ID <= self.can_id <= MAX_CAN_ID:
+            raise ValueError(f"{where}: can_id must be {MIN_CAN_ID}–{MAX_CAN_ID}")
         if self.sign not in (1, -1):
             raise ValueError(f"{where}: sign must be +1 or -1, got {self.sign!r}")
         if self.reply_length not in (6, 8):

@@ -71,7 +71,7 @@ def enable(link: Link, timeout: float, ramp: float) -> None:
     ``timeout`` [s] bounds each wait for replies, ``ramp`` [s] the gain ramp.
     """
     _check_durations(timeout=timeout, ramp=ramp)
-    _require(link, _idle_frames(link), timeout, "reading state with zero gains")
+    _require(link, idle_frames(link), timeout, "reading state with zero gains")
     _check_faults(link, "before enabling")
     _check_in_limits(link)
     try:
@@ -99,7 +99,7 @@ def enable(link: Link, timeout: float, ramp: float) -> None:
 def disable(link: Link, timeout: float) -> None:
     """Zero torque and gains, then exit motor mode; every motor must confirm the exit."""
     _check_durations(timeout=timeout)
-    link.transact(_idle_frames(link), timeout)
+    link.transact(idle_frames(link), timeout)
     answered = link.transact([_EXIT] * len(link.joints), timeout)
     _raise_if_silent(link, answered, timeout, "exiting motor mode")
 
@@ -156,7 +156,7 @@ def _hold(link: Link, index: int) -> float:
     return min(max(q, j.lower), j.upper)
 
 
-def _idle_frames(link: Link) -> list[bytes]:
+def idle_frames(link: Link) -> list[bytes]:
     """Zero gains and torque: the motor applies no torque whatever it measures."""
     return [
         link.command_frame(i, position=_hold(link, i), velocity=0.0, kp=0.0, kd=0.0, torque=0.0)
@@ -209,5 +209,5 @@ def _check_in_limits(link: Link) -> None:
 
 def _disarm(link: Link, timeout: float) -> None:
     """Best effort after a failed enable: zero torque, then exit motor mode."""
-    link.transact(_idle_frames(link), timeout)
+    link.transact(idle_frames(link), timeout)
     link.transact([_EXIT] * len(link.joints), timeout)

@@ -14,6 +14,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from controllers.layout import POSITIONS, ROLES, SIDES
+from drivers.lx224.wire import MAX_SERVO_ID
+from drivers.mit_can.models import MAX_CAN_ID, MIN_CAN_ID, MODELS
 from firmware_host.description.model import (
     BusDescription,
     FaultPolicy,
@@ -30,8 +33,8 @@ from firmware_host.link.config import LinkConfig
 from firmware_host.link.errors import LinkConfigError
 
 SHIPPED_ROBOTS = ("hexapod", "quadruped")
-_ROLES = ("hip", "thigh", "knee", "ankle")
-_MIT_MODELS = ("AK80-6", "AK80-9", "AK10-9", "AK70-10", "MiniCheetah")
+# Device ids per bus type, as the drivers accept them.
+_ID_RANGE = {"lx224": (0, MAX_SERVO_ID), "mit_can": (MIN_CAN_ID, MAX_CAN_ID)}
 
 
 def shipped_description_path(robot: str) -> Path:
@@ -99,7 +102,7 @@ def parse_description(text: str, file: str = "<description>") -> RobotDescriptio
         buses=buses,
         imu=imu,
         feedback=feedback,
-        faults=_faults(root.table("faults", {})),
+        faults=_faults(root.table("faults", {}), rate_hz),
         realtime=_realtime(root.table("realtime", {})),
         zenoh=_zenoh(root, robot_id, file),
         recording=_recording(root.table("recording", {})),
@@ -119,8 +122,8 @@ def _unique(root: TableReader, key: str, names: list[str]) -> None:
 def _leg(r: TableReader) -> LegDescription:
     leg = LegDescription(
         name=r.string("name"),
-        side=r.string("side", choices=("left", "right")),  # type: ignore[arg-type]
-        position=r.string("position", choices=("front", "middle", "rear")),  # type: ignore[arg-type]
+        side=r.string("side", choices=SIDES),  # type: ignore[arg-type]
+        position=r.string("position", choices=POSITIONS),  # type: ignore[arg-type]
     )
     r.finish()
     return leg
@@ -163,11 +166,11 @@ def _joint(
     bus_by_name = {b.name: b for b in buses}
     name = r.string("name")
     leg = r.string("leg", choices=leg_names)
-    role = r.string("role", choices=_ROLES)
+    role = r.string("role", choices=ROLES)
     bus_name = r.string("bus", choices=list(bus_by_name))
     bus = bus_by_name[bus_name]
-    id_hi = 253 if bus.type == "lx224" else 127
-    device_id = r.integer("id", lo=0 if bus.type == "lx224" else 1, hi=id_hi)
+    id_lo, id_hi = _ID_RANGE[bus.type]
+    device_id = r.integer("id", lo=id_lo, hi=id_hi)
     lower = r.number("lower", lo=-4 * math.pi, hi=4 * math.pi)
     upper = r.number("upper", lo=-4 * math.pi, hi=4 * math.pi)
     if lower >= upper:
@@ -199,7 +202,7 @@ def _joint(
     else:
         joint = replace(
             joint,
-            motor_model=r.string("motor_model", "AK80-9", choices=_MIT_MODELS),
+            motor_model=r.string("motor_model", "AK80-9", choices=tuple(MODELS)),
             kp=r.number("kp", lo=0.0, hi=500.0),
             kd=r.number("kd", lo=0.0, hi=5.0),
             zero_offset=r.number("zero_offset", 0.0, lo=-4 * math.pi, hi=4 * math.pi),
@@ -233,9 +236,20 @@ def _feedback(r: TableReader) -> FeedbackDescription:
     return gains
 
 
-def _faults(r: TableReader) -> FaultPolicy:
+def _faults(r: TableReader, rate_hz: float) -> FaultPolicy:
+    if r.has("silent_ticks_to_estop"):
+        ticks = r.raw_value("silent_ticks_to_estop")
+        hint = (
+            f"; {ticks} ticks at {rate_hz:g} Hz is silent_seconds_to_estop = {ticks / rate_hz:g}"
+            if isinstance(ticks, int | float) and not isinstance(ticks, bool)
+            else ""
+        )
+        raise r.error(
+            "silent_ticks_to_estop",
+            f"replaced by silent_seconds_to_estop (seconds, the same for every bus type){hint}",
+        )
     policy = FaultPolicy(
-        silent_ticks_to_estop=r.integer("silent_ticks_to_estop", 5, lo=1, hi=1000),
+        silent_seconds_to_estop=r.number("silent_seconds_to_estop", 0.1, lo=0.001, hi=60.0),
         estop_action=r.string("estop_action", "hold", choices=("hold", "unload")),  # type: ignore[arg-type]
         overrun_burst=r.integer("overrun_burst", 5, lo=1, hi=10_000),
     )

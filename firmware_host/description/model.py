@@ -9,9 +9,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-Role = Literal["hip", "thigh", "knee", "ankle"]
-Side = Literal["left", "right"]
-Position = Literal["front", "middle", "rear"]
+from controllers.layout import Position, Role, Side
+
 BusType = Literal["lx224", "mit_can"]
 EstopAction = Literal["hold", "unload"]
 
@@ -88,7 +87,9 @@ class FeedbackDescription:
 class FaultPolicy:
     """What the service does when a device misbehaves (issue 5, fault policy)."""
 
-    silent_ticks_to_estop: int = 5  # ticks without a reply before a joint counts as lost
+    # A joint that has been asked and has not answered for this long is lost [s]; the same
+    # rule for every bus type, whatever its read schedule (firmware_host.hardware).
+    silent_seconds_to_estop: float = 0.1
     estop_action: EstopAction = "hold"
     overrun_burst: int = 5  # overruns within one second that raise a warning
 

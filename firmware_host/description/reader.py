@@ -140,6 +140,11 @@ class TableReader:
             raise self.error(name, f"expected a table, got {value!r}")
         return value
 
+    def raw_value(self, name: str) -> Any:
+        """The value at ``name`` as the file holds it, unchecked (for error messages)."""
+        self._seen.add(name)
+        return self._data[name]
+
     def names(self) -> list[str]:
         """Every key this table holds."""
         return list(self._data)

@@ -21,12 +21,13 @@ import numpy.typing as npt
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from controllers.layout import ROLES
 from firmware_host.recording.reader import Recording, TickTable
 
 MAX_POINTS = 20_000
 """Curves are thinned to about this many points per line; bars use every tick."""
 
-_ROLE_ORDER = ("hip", "thigh", "knee", "ankle")
+_ROLE_ORDER = ROLES
 
 
 def joint_groups(recording: Recording) -> dict[str, list[tuple[int, int]]]:

@@ -81,8 +81,8 @@ def render(d: RobotDescription) -> str:
         lines.append(f"feedback {gait}: kp {g.kp:g}, kr {g.kr:g}, ky {g.ky:g}")
     f = d.faults
     lines.append(
-        f"faults: estop after {f.silent_ticks_to_estop} silent ticks "
-        f"({f.silent_ticks_to_estop / d.rate_hz * 1e3:.0f} ms), estop {f.estop_action}, "
+        f"faults: estop after {f.silent_seconds_to_estop * 1e3:.0f} ms of silence "
+        f"({f.silent_seconds_to_estop * d.rate_hz:.0f} ticks), estop {f.estop_action}, "
         f"warn at {f.overrun_burst} overruns/s"
     )
     rt = d.realtime

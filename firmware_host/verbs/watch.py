@@ -6,7 +6,7 @@ lines. It reads (DESIGN §5 ``/tick`` field names; missing fields show as ``-``;
 fields may also sit at the top level instead of in the sub-object)::
 
     status           {"mode", "gait", "command": {"speed", "amplitude", "heading"},
-                      "faults": [...]}
+                      "faults": [{"joint", "reason", "since" (s since the epoch)}, ...]}
     telemetry/*      {"tick", ...}: the newest tick is shown
     telemetry/imu    {"attitude": {"roll", "pitch", "yaw" (rad), "stale"}}
     telemetry/cpg    {"legs": {"name" (or "leg"): [..], "phase": [rad], "support": [bool]}}
@@ -121,7 +121,8 @@ def render(view: RobotView, now: float) -> str:
     lines.extend(_legs(view.telemetry.get("cpg", {})))
     lines.append(f"{'loop':<10}{_pairs(view.telemetry.get('loop'), skip=('tick', 't'))}")
     faults = status.get("faults")
-    lines.append(f"{'faults':<10}{', '.join(map(str, faults)) if faults else 'none'}")
+    shown = "; ".join(_fault(f) for f in faults) if isinstance(faults, list) and faults else ""
+    lines.append(f"{'faults':<10}{shown or 'none'}")
     for event in view.log:
         stamp = time.strftime("%H:%M:%S", time.localtime(event.get("time", 0)))
         lines.append(f"{'log':<10}{stamp} {event.get('level', '?'):<8}{event.get('message', '')}")
@@ -154,6 +155,19 @@ def _legs(cpg: Mapping[str, Any]) -> list[str]:
     if support:
         lines.append(f"{'support':<10}" + "".join(f"{'#' if s else '.':>7}" for s in support))
     return lines
+
+
+def _fault(fault: object) -> str:
+    """``FL_knee: no reply for 0.104 s (since 12:03:04)``; anything else as it is."""
+    if not isinstance(fault, Mapping):
+        return str(fault)
+    since = fault.get("since")
+    when = (
+        f" (since {time.strftime('%H:%M:%S', time.localtime(since))})"
+        if isinstance(since, int | float) and not isinstance(since, bool) and math.isfinite(since)
+        else ""
+    )
+    return f"{fault.get('joint', '?')}: {fault.get('reason', '?')}{when}"
 
 
 def _pairs(values: object, skip: tuple[str, ...] = ()) -> str:

@@ -31,10 +31,15 @@ class SimRun:
     during: dict[str, Any]
 
 
+# How long a joint may stay silent in the tolerant descriptions: a simulator starved of
+# CPU on a loaded machine rides it out (fault policies are tested on their own).
+TOLERANT_SILENCE_S = 20.0
+
+
 def shipped(robot: str, **changes: Any) -> RobotDescription:
     """A shipped description; unless ``faults`` is given, one that tolerates a simulator
-    starved of CPU for up to a second (fault policies are tested on their own)."""
-    changes.setdefault("faults", FaultPolicy(silent_ticks_to_estop=1000))
+    starved of CPU for seconds (fault policies are tested on their own)."""
+    changes.setdefault("faults", FaultPolicy(silent_seconds_to_estop=TOLERANT_SILENCE_S))
     return replace(load_description(shipped_description_path(robot)), **changes)
 
 
@@ -43,10 +48,12 @@ def tolerant_copy(robot: str, directory: Path, extra: str = "") -> Path:
     rides out a CPU-starved simulator (for tests that run the ``gaitd`` command);
     ``extra`` TOML is appended."""
     text = shipped_description_path(robot).read_text()
+    key = "silent_seconds_to_estop"
     lines = [
-        "silent_ticks_to_estop = 1000" if line.startswith("silent_ticks_to_estop") else line
+        f"{key} = {TOLERANT_SILENCE_S}" if line.startswith(key) else line
         for line in text.splitlines()
     ]
+    assert f"{key} = {TOLERANT_SILENCE_S}" in lines, f"{robot}.toml has no {key} line"
     path = directory / f"{robot}.toml"
     path.write_text("\n".join(lines) + "\n" + extra)
     return path

@@ -13,11 +13,14 @@ from firmware_host.simulation import SimulatedRobot
 
 
 def test_silent_motor_mid_walk_estops_within_the_bound_and_the_loop_runs_on() -> None:
-    bound = 40
-    description = shipped("quadruped", faults=FaultPolicy(silent_ticks_to_estop=bound))
-    marks: dict[str, Any] = {}
+    silence_s = 0.5  # the rule is tested, not a number: long enough for a loaded machine
+    description = shipped("quadruped", faults=FaultPolicy(silent_seconds_to_estop=silence_s))
+    marks: dict[str, Any] = {"longest_gap": 0.0}
 
     def during(robot: SimulatedRobot, service: Service) -> None:
+        if "last" in marks:
+            marks["longest_gap"] = max(marks["longest_gap"], service.now - marks["last"])
+        marks["last"] = service.now
         if service.mode.value == "walk" and "injected" not in marks and service.t > 3.0:
             robot.request("inject", bus="leg2", fault="silent", can_id=3, silent=True)
             marks["injected"] = service.tick
@@ -25,12 +28,15 @@ def test_silent_motor_mid_walk_estops_within_the_bound_and_the_loop_runs_on() ->
             marks["estop"] = service.tick
 
     run = run_sim(description, duration=5.0, script=walk_when_standing("walk"), during=during)
-    assert "injected" in marks and "estop" in marks
-    assert marks["estop"] - marks["injected"] <= bound + 3
-    assert run.summary.faults == ["no reply from RL_knee"]
+    assert "injected" in marks and marks["estop"] > marks["injected"]
+    [fault] = run.summary.faults
+    assert fault.startswith("RL_knee: no reply for ")
+    # The rule fires at the first collect after the silence passed the bound.
+    silent_for = float(fault.split()[-2])
+    assert silence_s < silent_for <= silence_s + marks["longest_gap"] + 1e-3
     # estop holds: the loop went on ticking to the end of the run, then walked down
     assert run.summary.ticks > marks["estop"] + 100
-    assert any("estop: no reply from RL_knee" in line for _, _, line in run.log)
+    assert any(line == f"estop: {fault}" for _, _, line in run.log)
 
 
 def test_quiet_imu_turns_feedback_off_and_walking_continues() -> None:
@@ -49,8 +55,9 @@ def test_quiet_imu_turns_feedback_off_and_walking_continues() -> None:
     run = run_sim(description, duration=6.0, script=walk_when_standing("tripod"), during=during)
     assert marks["mode_while_quiet"] == "walk"
     messages = [m for _, _, m in run.log]
-    assert "IMU stale: feedback off, walking on" in messages
-    assert "IMU back: feedback on" in messages
+    assert any(m.startswith("imu: no attitude for ") and m.endswith("; feedback off, walking on")
+               for m in messages)
+    assert "imu: attitude back; feedback on" in messages
     assert run.summary.faults == []
 
 

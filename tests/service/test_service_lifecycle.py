@@ -3,12 +3,14 @@ the robot down and exits 0."""
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import os
 import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -25,21 +27,26 @@ def test_sd_notify_ready_before_watchdog_and_pings_twice_per_interval(
     path = tmp_path / "notify.sock"
     with socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM) as sock:
         sock.bind(str(path))
-        sock.setblocking(False)
+        sock.settimeout(0.01)
         monkeypatch.setenv("NOTIFY_SOCKET", str(path))
         monkeypatch.setenv("WATCHDOG_USEC", "600000")  # WatchdogSec=0.6
         monkeypatch.setenv("WATCHDOG_PID", str(os.getpid()))
         received: list[tuple[float, str]] = []
+        done = threading.Event()
 
-        def drain(robot: SimulatedRobot, service: Service) -> None:
-            while True:
-                try:
+        def listen() -> None:  # as systemd does: every message stamped when it arrives
+            while not done.is_set():
+                with contextlib.suppress(TimeoutError):
                     received.append((time.monotonic(), sock.recv(4096).decode()))
-                except BlockingIOError:
-                    return
 
-        run_sim(shipped("quadruped"), duration=3.0, script=walk_when_standing("walk"), during=drain)
-        drain(None, None)  # type: ignore[arg-type]
+        listener = threading.Thread(target=listen, name="notify-listener")
+        listener.start()
+        try:
+            run_sim(shipped("quadruped"), duration=3.0, script=walk_when_standing("walk"))
+        finally:
+            time.sleep(0.05)
+            done.set()
+            listener.join()
     texts = [t for _, t in received]
     first_ready = next(i for i, t in enumerate(texts) if "READY=1" in t)
     pings = [when for when, t in received if "WATCHDOG=1" in t]

@@ -22,7 +22,7 @@ from firmware_host.simulation import SimulatedRobot
 def _tolerant_hexapod(directory: Path) -> Path:
     """The shipped hexapod, riding out a simulator starved of CPU on a loaded machine."""
     text = shipped_description_path("hexapod").read_text()
-    lines = ["silent_ticks_to_estop = 1000" if line.startswith("silent_ticks_to_estop")
+    lines = ["silent_seconds_to_estop = 20.0" if line.startswith("silent_seconds_to_estop")
              else line for line in text.splitlines()]
     path = directory / "hexapod.toml"
     path.write_text("\n".join(lines) + "\n")
@@ -44,7 +44,7 @@ def test_gaitd_sim_physics_runs_end_to_end(tmp_path: Path) -> None:
 
 def test_the_service_walks_the_twin_forward() -> None:
     description = replace(load_description(shipped_description_path("hexapod")),
-                          faults=FaultPolicy(silent_ticks_to_estop=1000))
+                          faults=FaultPolicy(silent_seconds_to_estop=20.0))
     with SimulatedRobot(description, plant="mujoco") as robot:
         summary = run_service(robot.description, ServiceLinks(echo_log=False), duration=10.0,
                               script=walk_when_standing("tripod"))
