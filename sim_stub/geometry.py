@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
+from controllers.layout import Position, Side
 from sim_stub.plant import LegGeometry
 
 HEXAPOD_BODY_RADIUS = 0.12  # [m] centre to thigh axis
@@ -29,8 +30,8 @@ class LegJoints:
     """Which joints (indices into the joint vector) drive one leg, and their scaling."""
 
     name: str
-    side: Literal["left", "right"]
-    position: Literal["front", "middle", "rear"]
+    side: Side
+    position: Position
     thigh: int
     knee: int
     ankle: int | None
