@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable, Iterator
-from contextlib import ExitStack, contextmanager
+from contextlib import ExitStack, closing, contextmanager
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -74,10 +74,12 @@ class MitRig:
         duration: float,
         script: Callable[[Service], None] | None = None,
         locomotion: Any = None,
+        links: ServiceLinks | None = None,
     ) -> Service:
-        """Open the hardware, run the service ``duration`` s (then its walk-down)."""
-        links = ServiceLinks(echo_log=False)
-        with open_hardware(self.description) as hardware:
+        """Open the hardware, run the service ``duration`` s (then its walk-down); the
+        ``links`` given are closed afterwards."""
+        links = links or ServiceLinks(echo_log=False)
+        with open_hardware(self.description) as hardware, closing(links):
             self.before_loop = self.drain(-1, "opened")
             loco = locomotion or build_locomotion(self.description)
             service = Service(self.description, hardware, loco, links)
