@@ -13,6 +13,12 @@ timer slack 1 ns       calling thread only  nothing
 ``gc.freeze``          whole process        nothing
 =====================  ===================  =========================================
 
+:func:`raise_priority` is for processes that stand in for hardware (``gaitd sim``'s simulated
+devices, issue 11): called first thing in such a process, it gives the calling thread, and so
+every thread it starts later, SCHED_FIFO or failing that a negative nice value, so that
+they keep time on a loaded machine as the hardware they simulate would.
+:func:`priority_of` says what a thread got.
+
 Without the privileges it does what it can and returns a :class:`RealtimeReport` whose
 ``warning`` is one sentence naming what was not applied and the unit setting that grants
 it; it never raises for a missing privilege. Memory is only locked when the locked-memory
@@ -26,6 +32,7 @@ enabled, so a long-running service cannot leak reference cycles without bound.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import ctypes.util
 import gc
@@ -39,6 +46,9 @@ _MCL_FUTURE = 2
 _PR_SET_TIMERSLACK = 29
 _PR_GET_TIMERSLACK = 30
 _CAP_IPC_LOCK = 14
+_CAP_SYS_NICE = 23
+# The nice value a device process asks for when SCHED_FIFO is refused (-20 is the highest).
+DEVICE_NICE = -10
 
 _libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
 
@@ -109,6 +119,42 @@ def apply_realtime(priority: int | None, lock_memory: bool, freeze_gc: bool) -> 
     if problems:
         warning = "real-time set-up incomplete, running on: " + "; ".join(problems)
     return RealtimeReport(applied_priority, memory_locked, freeze_gc, slack_ns, warning)
+
+
+def raise_priority(priority: int) -> None:
+    """Give the calling thread, and the threads it starts afterwards, SCHED_FIFO at
+    ``priority`` (1–99) or, if that is refused, the highest priority within
+    :data:`DEVICE_NICE` that the nice limit permits; without either, leave it alone.
+    Never raises for a missing privilege; :func:`priority_of` tells what was granted.
+
+    Raises:
+        ValueError: ``priority`` outside the range SCHED_FIFO accepts (nothing is changed).
+    """
+    low, high = os.sched_get_priority_min(os.SCHED_FIFO), os.sched_get_priority_max(os.SCHED_FIFO)
+    if not low <= priority <= high:
+        raise ValueError(f"real-time priority must be {low}..{high} (SCHED_FIFO), got {priority}")
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        return
+    except PermissionError:
+        pass
+    nice = DEVICE_NICE
+    if not _has_capability(_CAP_SYS_NICE):
+        soft, _hard = resource.getrlimit(resource.RLIMIT_NICE)  # permits nice >= 20 - soft
+        lowest = 20 - (40 if soft == resource.RLIM_INFINITY else soft)
+        nice = max(nice, lowest)
+    if nice < os.getpriority(os.PRIO_PROCESS, 0):
+        with contextlib.suppress(PermissionError):
+            os.setpriority(os.PRIO_PROCESS, 0, nice)  # on Linux: this thread only
+
+
+def priority_of(tid: int) -> str:
+    """The scheduling of thread (or process) ``tid`` in words: ``SCHED_FIFO 79``,
+    ``nice -10`` or ``normal``."""
+    if os.sched_getscheduler(tid) == os.SCHED_FIFO:
+        return f"SCHED_FIFO {os.sched_getparam(tid).sched_priority}"
+    nice = os.getpriority(os.PRIO_PROCESS, tid)
+    return f"nice {nice}" if nice < 0 else "normal"
 
 
 def _set_timer_slack() -> int:

@@ -8,7 +8,7 @@ Zenoh's threads nor the recorder inherit SCHED_FIFO — and the loop runs.
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TextIO
 
@@ -74,8 +74,10 @@ def run_service(
     links: ServiceLinks,
     duration: float | None = None,
     script: Callable[[Service], None] | None = None,
+    device_pids: Sequence[int] = (),
 ) -> RunSummary:
     """Open the hardware of ``description`` and run the service on it until it stops.
+    ``device_pids``: processes on this host that simulate the devices (``gaitd sim``).
 
     Raises :class:`~firmware_host.description.reader.ConfigError` for a CAN bus the
     description overbooks, and the drivers' :class:`~drivers.errors.DeviceError` if the
@@ -88,7 +90,7 @@ def run_service(
         report = apply_realtime(rt.priority, rt.lock_memory, rt.freeze_gc)
         if report.warning:
             links.log(0.0, "warning", report.warning)
-        service = Service(description, hardware, locomotion, links)
+        service = Service(description, hardware, locomotion, links, device_pids=device_pids)
         return service.run(duration=duration, script=script)
 
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import signal
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from types import FrameType
 
@@ -19,14 +19,16 @@ from firmware_host.clock import DeadlineClock, LoopSnapshot, LoopStats, TickTimi
 from firmware_host.commanding import CommandRefusedError, Intent, apply_command
 from firmware_host.description.model import RobotDescription
 from firmware_host.hardware import Hardware
+from firmware_host.hostload import HostLoad, describe, host_too_busy
 from firmware_host.modes import DRIVEN_MODES, Event, Mode, next_mode
 from firmware_host.ramp import PoseRamp
 from firmware_host.safety import SafetyStage
 from firmware_host.sdnotify import Notifier, Watchdog
 from firmware_host.service_io import ServiceLinks
 
-# Shutdown (SIGTERM/SIGINT) walks the robot down: stop, stand, rest, unload. If that has
-# not finished after this long the joints are unloaded where they are.
+# Shutdown (SIGTERM/SIGINT) walks the robot down: stop, stand, rest, unload; from an e-stop
+# in which every joint still answers and is held, it crouches to the rest pose first. If
+# that has not finished after this long the joints are unloaded where they are.
 SHUTDOWN_TIMEOUT_S = 12.0
 # Every joint must report its position this soon after entering init, or it is a fault.
 INIT_TIMEOUT_S = 2.0
@@ -54,7 +56,10 @@ class Service:
         links: ServiceLinks,
         *,
         notifier: Notifier | None = None,
+        device_pids: Sequence[int] = (),
     ) -> None:
+        """``device_pids``: processes on this host that simulate the devices (``gaitd
+        sim``), whose CPU wait tells a starved device from a silent one."""
         self.description = description
         self.hardware = hardware
         self.locomotion = locomotion
@@ -85,7 +90,12 @@ class Service:
         self._init_t = 0.0  # service time when init began
         self.now = 0.0
         self._shutdown_started: float | None = None
+        self._signal: int | None = None  # set by the signal handler, acted on by the tick
+        self._crouched_from_estop = False
         self._imu_was_stale = False
+        self._host_load = HostLoad(
+            description.faults.silent_ticks_to_estop * self.period, device_pids
+        )
 
     # ----------------------------------------------------------------- life cycle
     def run(
@@ -109,11 +119,12 @@ class Service:
                 self._tick(timing)
                 work_ns = time.monotonic_ns() - timing.wake_ns
                 self.stats.record(timing, work_ns)
-                if self._shutdown_started is not None and self.mode in (Mode.UNLOADED, Mode.ESTOP):
+                if self._shutdown_started is not None and self._walked_down():
                     break
         finally:
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
+            self._host_load.close()
             self.notifier.stopping()
             self.hardware.unload()
             final = self.stats.summary()
@@ -125,14 +136,16 @@ class Service:
             self.summary.loop = final
         return self.summary
 
-    def request_shutdown(self) -> None:
+    def request_shutdown(self, why: str = "shutdown requested") -> None:
         if self._shutdown_started is None:
             self._shutdown_started = self.t
             self.notifier.status("stopping")
-            self._log("info", "shutdown requested: stop, stand, rest, unload")
+            self._log("info", f"{why}: stop, stand, rest, unload")
 
     def _on_signal(self, signum: int, frame: FrameType | None) -> None:
-        self.request_shutdown()
+        # Only a flag: the handler runs between any two bytecodes of the tick, where
+        # printing, publishing or writing to the recorder pipe would interleave with it.
+        self._signal = signum
 
     # ----------------------------------------------------------------- the tick
     def _tick(self, timing: TickTiming) -> None:
@@ -140,6 +153,7 @@ class Service:
         self.now = now
         dt = timing.dt_s
         self.t += dt
+        self._host_load.sample(now, timing.lateness_ns / 1e9)
         self.hardware.collect(now)  # 1. collect
         for command in self.links.poll_commands():  # 2. commands
             command.answer(*self.command(command.verb, command.args))
@@ -261,6 +275,8 @@ class Service:
 
     def _shutdown_step(self) -> None:
         """During shutdown, move one step down the walk → stand → rest → unloaded path."""
+        if self._signal is not None:
+            self.request_shutdown(f"{signal.Signals(self._signal).name} received")
         if self._shutdown_started is None:
             return
         if self.t - self._shutdown_started > SHUTDOWN_TIMEOUT_S:
@@ -274,6 +290,25 @@ class Service:
             self._transition(Event.REST)
         elif self.mode is Mode.INIT:
             self._enter(Mode.UNLOADED)
+        elif self.mode is Mode.ESTOP and self._may_crouch_from_estop():
+            self._log("info", "every joint answers: crouching to the rest pose before unloading")
+            self._crouched_from_estop = True
+            self._enter(Mode.REST)
+
+    def _may_crouch_from_estop(self) -> bool:
+        """An e-stop that holds the joints, all of which still answer (an operator's
+        e-stop, say), may crouch once on shutdown instead of dropping the robot."""
+        return (
+            not self._crouched_from_estop
+            and self.description.faults.estop_action == "hold"
+            and not self.hardware.lost_joints()
+        )
+
+    def _walked_down(self) -> bool:
+        """Shutdown has nothing left to do: unloaded, or in an e-stop it may not leave."""
+        return self.mode is Mode.UNLOADED or (
+            self.mode is Mode.ESTOP and not self._may_crouch_from_estop()
+        )
 
     # ----------------------------------------------------------------- faults
     def _apply_fault_policy(self) -> None:
@@ -281,10 +316,19 @@ class Service:
             return
         lost = self.hardware.lost_joints()
         if lost:
-            self._fault(f"no reply from {', '.join(lost)}")
+            self._fault(self._silence_reason(lost))
         overruns = self.stats.snapshot().overruns
         if overruns >= self.description.faults.overrun_burst and self.tick % self._ticks_per_s == 0:
             self._log("warning", f"{overruns} overruns in the last second")
+
+    def _silence_reason(self, lost: list[str]) -> str:
+        """The fault for joints gone quiet; "host too busy" if the host, not the devices,
+        is the likelier cause (:func:`~firmware_host.hostload.host_too_busy`)."""
+        silence = f"no reply from {', '.join(lost)}"
+        evidence = self._host_load.evidence(self.now)
+        if not host_too_busy(evidence):
+            return silence
+        return f"host too busy: {silence} in {evidence.window_s:g} s ({describe(evidence)})"
 
     def _fault(self, reason: str) -> None:
         self.summary.faults.append(reason)

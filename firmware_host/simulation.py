@@ -5,6 +5,13 @@
 its devices are (pty paths, a socketcand port on 127.0.0.1), and rewrites the description's
 buses and IMU to point there. The service then opens them with the same drivers it uses on
 the robot.
+
+The simulated devices stand in for hardware that keeps its own time, so they must not be
+starved by whatever else the host runs (issue 11): the world process runs in a process
+group of its own (Ctrl-C reaches the service, which walks the robot down and then stops
+the world, :mod:`firmware_host.childproc`) and, where permitted, at SCHED_FIFO one below
+the control loop's priority (or a negative nice value: :func:`~firmware_host.realtime.
+raise_priority`); :attr:`SimulatedRobot.device_priority` says what it got.
 """
 
 from __future__ import annotations
@@ -14,7 +21,9 @@ from dataclasses import replace
 from types import TracebackType
 from typing import Any, Literal
 
+from firmware_host.childproc import start_detached
 from firmware_host.description.model import BusDescription, RobotDescription
+from firmware_host.realtime import priority_of
 from sim_stub.geometry import LegJoints
 from sim_stub.world import SimBus, SimJoint, WorldSpec, serve_world
 
@@ -82,22 +91,29 @@ def world_spec(
     )
 
 
+def device_priority(description: RobotDescription) -> int:
+    """SCHED_FIFO priority for the simulated devices: one below the control loop's, so the
+    loop still comes first, and above every normally scheduled process (at least 1, also
+    when the loop is not real-time: hardware keeps time whatever the host does)."""
+    return max(1, (description.realtime.priority or 0) - 1)
+
+
 class SimulatedRobot:
     """A running simulated robot in a child process; a context manager."""
 
     def __init__(
         self, description: RobotDescription, terrain: str = "flat", plant: PlantKind = "kinematic"
     ) -> None:
-        context = multiprocessing.get_context("spawn")
-        self._conn, child = context.Pipe()
-        self._process = context.Process(
-            target=serve_world,
-            args=(world_spec(description, terrain, plant), child),
-            name="gaitd-sim-world",
-            daemon=True,
-        )
-        self._process.start()
-        child.close()
+        self._conn, child = multiprocessing.Pipe()
+        try:
+            self._process = start_detached(
+                serve_world,
+                (world_spec(description, terrain, plant), child),
+                name="gaitd-sim-world",
+                priority=device_priority(description),
+            )
+        finally:
+            child.close()
         if not self._conn.poll(_START_TIMEOUT_S):
             self.close()
             raise SimulationError("the simulated robot did not start in time")
@@ -107,6 +123,17 @@ class SimulatedRobot:
             raise SimulationError(f"the simulated robot failed to start: {value}")
         self.endpoints: dict[str, dict[str, Any]] = value
         self.description = self._rewire(description)
+
+    @property
+    def device_pids(self) -> tuple[int, ...]:
+        """The processes that simulate the devices (one, the world)."""
+        return () if self._process.pid is None else (self._process.pid,)
+
+    @property
+    def device_priority(self) -> str:
+        """How the device threads are scheduled: ``SCHED_FIFO 79``, ``nice -10``, ``normal``."""
+        assert self._process.pid is not None
+        return priority_of(self._process.pid)
 
     def _rewire(self, description: RobotDescription) -> RobotDescription:
         buses = []

@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy.typing as npt
 
+from firmware_host.childproc import start_detached
 from firmware_host.recording import recorder_process
 from firmware_host.recording.records import Kind, RecordLayout, TickCodec, json_frame, log_level
 from firmware_host.recording.sink import SinkConfig
@@ -126,14 +127,11 @@ class Recorder:
             start_ns=time.time_ns(), rotate_bytes=int(rotate_bytes),
             rotate_seconds=float(rotate_seconds), chunk_size=int(chunk_size),
         )
-        context = multiprocessing.get_context("spawn")
-        pipe_out, pipe_in = context.Pipe(duplex=False)
-        report_out, report_in = context.Pipe(duplex=False)
-        process = context.Process(target=recorder_process.run,
-                                  args=(pipe_out, report_in, config),
-                                  name=f"gaitd-recorder-{layout.robot_id}", daemon=True)
-        try:
-            process.start()
+        pipe_out, pipe_in = multiprocessing.Pipe(duplex=False)
+        report_out, report_in = multiprocessing.Pipe(duplex=False)
+        try:  # out of the terminal's reach: the service says when recording ends
+            process = start_detached(recorder_process.run, (pipe_out, report_in, config),
+                                     name=f"gaitd-recorder-{layout.robot_id}")
         finally:
             pipe_out.close()
             report_in.close()

@@ -90,6 +90,14 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 
 def run(args: argparse.Namespace) -> int:
     try:
+        return _run(args)
+    except KeyboardInterrupt:  # Ctrl-C outside the service loop: starting up or closing
+        print("gaitd sim: interrupted", file=sys.stderr)
+        return 130
+
+
+def _run(args: argparse.Namespace) -> int:
+    try:
         path = args.config or shipped_description_path(args.robot)
         description = load_description(path)
         if args.rate is not None:
@@ -121,11 +129,23 @@ def run(args: argparse.Namespace) -> int:
         with SimulatedRobot(description, terrain=args.terrain, plant=plant) as robot:
             print(
                 f"gaitd sim: {description.robot_id} at {description.rate_hz:g} Hz, "
-                f"gait {gait}, {args.duration:g} s on {args.terrain} ground, {plant} body",
+                f"gait {gait}, {args.duration:g} s on {args.terrain} ground, {plant} body, "
+                f"devices at {robot.device_priority}",
                 file=sys.stderr,
             )
+            if robot.device_priority == "normal":
+                print(
+                    "gaitd sim: warning: real-time and raised priorities were refused; on a "
+                    "busy host the simulated devices may be starved and the robot e-stop "
+                    "(grant CAP_SYS_NICE, or raise the rtprio limit)",
+                    file=sys.stderr,
+                )
             summary = run_service(
-                robot.description, links, duration=args.duration, script=walk_when_standing(gait)
+                robot.description,
+                links,
+                duration=args.duration,
+                script=walk_when_standing(gait),
+                device_pids=robot.device_pids,
             )
     except (SimulationError, DeviceError) as err:
         print(f"gaitd sim: {err}", file=sys.stderr)

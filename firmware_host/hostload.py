@@ -1,0 +1,174 @@
+"""Is a silent device the host's fault? Loop lateness, starved device processes, CPU pressure.
+
+A joint that stops answering trips the e-stop after the configured silence, whatever the
+cause (issue 11 item 3: real faults still trip in time). This module only decides what
+the fault says: "host too busy" when the host, not the device, is the likelier culprit.
+
+The evidence, each over the silence window (the span the device was quiet):
+
+* **loop lateness** — the control loop's worst wake-up lateness. A loop that woke half
+  the window late could not have asked the device, nor heard it, in time.
+* **device CPU wait** — for devices that are processes on this host (``gaitd sim``'s
+  simulated robot): the share of the window the most-delayed of their threads spent
+  runnable but waiting for a CPU (``/proc/PID/task/TID/schedstat``, run-queue delay). A
+  starved device waits most of the window; a stopped, killed or faulty one waits for
+  nothing.
+* **CPU pressure** — ``/proc/pressure/cpu`` "some": the share of the window in which
+  some task waited for a CPU. It is host-wide, so it is high on any oversubscribed
+  machine, the device's fault or not (on the 2-core machine shared by seven test runs it
+  read ≥ 0.94 in every 100 ms window): it decides only when the devices' own wait cannot
+  be measured (hardware reached through a bridge or driver on the host that may be the
+  starved one); otherwise it is reported beside the rest.
+
+:func:`host_too_busy` is the pure decision, :class:`HostLoad` gathers the numbers.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+PRESSURE_PATH = "/proc/pressure/cpu"
+LATE_SHARE = 0.5  # loop lateness, as a share of the window, that excuses the device
+WAIT_SHARE = 0.5  # a device thread's CPU wait, as a share of the window, likewise
+PRESSURE_SHARE = 0.5  # PSI "some", as a share of the window, likewise (devices unmeasured)
+_READINGS_PER_WINDOW = 4  # PSI and schedstat are read this often per silence window
+
+
+@dataclass(frozen=True)
+class HostEvidence:
+    """What the host did during a device's silence of ``window_s`` seconds.
+
+    ``loop_lateness_s``: worst wake-up lateness of the control loop [s];
+    ``device_wait``: share of the window the most-delayed device thread waited for a CPU
+    (None: no device processes on this host, or unreadable);
+    ``cpu_pressure``: share of the window some task on the host waited for a CPU (PSI
+    "some"; None where the kernel has no PSI).
+    """
+
+    window_s: float
+    loop_lateness_s: float
+    device_wait: float | None = None
+    cpu_pressure: float | None = None
+
+
+def host_too_busy(evidence: HostEvidence) -> bool:
+    """True when a device silence is better explained by the host than by the device
+    (module docstring): the loop woke at least :data:`LATE_SHARE` of the window late, or
+    a device thread waited at least :data:`WAIT_SHARE` of it for a CPU, or — only when the
+    devices' wait is unknown — some task waited :data:`PRESSURE_SHARE` of it."""
+    if not evidence.window_s > 0:
+        raise ValueError(f"window_s must be positive, got {evidence.window_s!r}")
+    if evidence.loop_lateness_s >= LATE_SHARE * evidence.window_s:
+        return True
+    if evidence.device_wait is not None:
+        return evidence.device_wait >= WAIT_SHARE
+    return evidence.cpu_pressure is not None and evidence.cpu_pressure >= PRESSURE_SHARE
+
+
+def describe(evidence: HostEvidence) -> str:
+    """The evidence in words, e.g. ``loop up to 2.0 ms late, a device thread waited 81% of
+    the time for a CPU, CPU pressure 97%``."""
+    parts = [f"loop up to {evidence.loop_lateness_s * 1e3:.1f} ms late"]
+    if evidence.device_wait is not None:
+        parts.append(f"a device thread waited {evidence.device_wait:.0%} of the time for a CPU")
+    if evidence.cpu_pressure is not None:
+        parts.append(f"CPU pressure {evidence.cpu_pressure:.0%}")
+    return ", ".join(parts)
+
+
+@dataclass(frozen=True)
+class _Reading:
+    t: float  # monotonic s
+    stall_us: int | None  # PSI "some" total [µs]
+    waits_ns: dict[int, int]  # device thread id -> run-queue delay so far [ns]
+
+
+class HostLoad:
+    """Gathers :class:`HostEvidence` for the last ``window_s`` seconds.
+
+    :meth:`sample` is called once per tick: it keeps the tick's lateness and, a few times
+    per window, reads PSI and the device threads' schedstat (a ``pread`` each on files
+    held open: microseconds). ``device_pids``: processes on this host that simulate the
+    devices; their threads are listed once, here, so create this after they started.
+    """
+
+    def __init__(
+        self, window_s: float, device_pids: Sequence[int] = (), pressure_path: str = PRESSURE_PATH
+    ) -> None:
+        if not window_s > 0:
+            raise ValueError(f"window_s must be positive, got {window_s!r}")
+        self.window_s = window_s
+        self._every_s = window_s / _READINGS_PER_WINDOW
+        self._pressure_fd = _open_or_none(pressure_path)
+        self._wait_fds: dict[int, int] = {}
+        for pid in device_pids:
+            with contextlib.suppress(OSError):
+                for task in Path(f"/proc/{pid}/task").iterdir():
+                    fd = _open_or_none(str(task / "schedstat"))
+                    if fd is not None:
+                        self._wait_fds[int(task.name)] = fd
+        self._lateness: deque[tuple[float, float]] = deque()
+        self._readings: deque[_Reading] = deque()
+
+    def sample(self, now: float, lateness_s: float) -> None:
+        """Note one tick woken at ``now`` (monotonic s), ``lateness_s`` late."""
+        self._lateness.append((now, lateness_s))
+        keep_from = now - 2 * self.window_s
+        while self._lateness[0][0] < keep_from:
+            self._lateness.popleft()
+        if not self._readings or now - self._readings[-1].t >= self._every_s:
+            self._readings.append(self._read(now))
+            while len(self._readings) > 2 and self._readings[1].t <= now - self.window_s:
+                self._readings.popleft()
+
+    def evidence(self, now: float) -> HostEvidence:
+        """The host's record over the last window (from the newest reading at least a
+        window old, or the oldest there is) up to ``now``."""
+        latest = self._read(now)
+        base = next(
+            (r for r in reversed(self._readings) if r.t <= now - self.window_s),
+            self._readings[0] if self._readings else latest,
+        )
+        span = latest.t - base.t
+        lateness = max((late for t, late in self._lateness if t >= base.t), default=0.0)
+        pressure = wait = None
+        if span > 0 and latest.stall_us is not None and base.stall_us is not None:
+            pressure = (latest.stall_us - base.stall_us) / 1e6 / span
+        if span > 0 and self._wait_fds:
+            # A thread that is gone (a killed device) waited for nothing.
+            wait = max(
+                (latest.waits_ns.get(tid, ns) - ns) / 1e9 / span
+                for tid, ns in base.waits_ns.items()
+            ) if base.waits_ns else 0.0
+        return HostEvidence(self.window_s, lateness, wait, pressure)
+
+    def close(self) -> None:
+        for fd in [self._pressure_fd, *self._wait_fds.values()]:
+            if fd is not None:
+                os.close(fd)
+        self._pressure_fd = None
+        self._wait_fds.clear()
+
+    def _read(self, now: float) -> _Reading:
+        stall = None
+        if self._pressure_fd is not None:
+            with contextlib.suppress(OSError, ValueError, IndexError):
+                first = os.pread(self._pressure_fd, 256, 0).split(b"\n", 1)[0]
+                stall = int(first.rsplit(b"total=", 1)[1])
+        waits = {}
+        for tid, fd in self._wait_fds.items():
+            with contextlib.suppress(OSError, ValueError, IndexError):
+                waits[tid] = int(os.pread(fd, 128, 0).split()[1])
+        return _Reading(now, stall, waits)
+
+
+def _open_or_none(path: str) -> int | None:
+    try:
+        return os.open(path, os.O_RDONLY | os.O_CLOEXEC)
+    except OSError:
+        return None
