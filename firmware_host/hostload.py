@@ -12,7 +12,8 @@ The evidence, each over the silence window (the span the device was quiet):
   simulated robot): the share of the window the most-delayed of their threads spent
   runnable but waiting for a CPU (``/proc/PID/task/TID/schedstat``, run-queue delay). A
   starved device waits most of the window; a stopped, killed or faulty one waits for
-  nothing.
+  nothing. The kernel adds a wait to run-queue delay only when it ends, so a thread that
+  is runnable now and got no CPU at all in the window counts as having waited all of it.
 * **CPU pressure** — ``/proc/pressure/cpu`` "some": the share of the window in which
   some task waited for a CPU. It is host-wide, so it is high on any oversubscribed
   machine, the device's fault or not (on the 2-core machine shared by seven test runs it
@@ -85,7 +86,7 @@ def describe(evidence: HostEvidence) -> str:
 class _Reading:
     t: float  # monotonic s
     stall_us: int | None  # PSI "some" total [µs]
-    waits_ns: dict[int, int]  # device thread id -> run-queue delay so far [ns]
+    cpu_ns: dict[int, tuple[int, int]]  # device thread id -> (ran, waited) so far [ns]
 
 
 class HostLoad:
@@ -106,12 +107,14 @@ class HostLoad:
         self._every_s = window_s / _READINGS_PER_WINDOW
         self._pressure_fd = _open_or_none(pressure_path)
         self._wait_fds: dict[int, int] = {}
+        self._tasks: dict[int, Path] = {}
         for pid in device_pids:
             with contextlib.suppress(OSError):
                 for task in Path(f"/proc/{pid}/task").iterdir():
                     fd = _open_or_none(str(task / "schedstat"))
                     if fd is not None:
                         self._wait_fds[int(task.name)] = fd
+                        self._tasks[int(task.name)] = task
         self._lateness: deque[tuple[float, float]] = deque()
         self._readings: deque[_Reading] = deque()
 
@@ -140,12 +143,30 @@ class HostLoad:
         if span > 0 and latest.stall_us is not None and base.stall_us is not None:
             pressure = (latest.stall_us - base.stall_us) / 1e6 / span
         if span > 0 and self._wait_fds:
-            # A thread that is gone (a killed device) waited for nothing.
             wait = max(
-                (latest.waits_ns.get(tid, ns) - ns) / 1e9 / span
-                for tid, ns in base.waits_ns.items()
-            ) if base.waits_ns else 0.0
+                (self._wait_share(tid, was, latest, span) for tid, was in base.cpu_ns.items()),
+                default=0.0,
+            )
         return HostEvidence(self.window_s, lateness, wait, pressure)
+
+    def _wait_share(
+        self, tid: int, before: tuple[int, int], latest: _Reading, span: float
+    ) -> float:
+        """Share of ``span`` seconds thread ``tid`` waited for a CPU since it had run and
+        waited ``before`` [ns]; one that is gone (a killed device) waited for nothing."""
+        if tid not in latest.cpu_ns:
+            return 0.0
+        ran, waited = latest.cpu_ns[tid]
+        if ran == before[0] and self._runnable(tid):
+            return 1.0  # waiting still, since before the window began
+        return min(1.0, (waited - before[1]) / 1e9 / span)
+
+    def _runnable(self, tid: int) -> bool:
+        try:
+            stat = (self._tasks[tid] / "stat").read_text()
+        except OSError:
+            return False
+        return stat.rsplit(")", 1)[1].split()[0] == "R"
 
     def close(self) -> None:
         for fd in [self._pressure_fd, *self._wait_fds.values()]:
@@ -160,11 +181,12 @@ class HostLoad:
             with contextlib.suppress(OSError, ValueError, IndexError):
                 first = os.pread(self._pressure_fd, 256, 0).split(b"\n", 1)[0]
                 stall = int(first.rsplit(b"total=", 1)[1])
-        waits = {}
+        cpu = {}
         for tid, fd in self._wait_fds.items():
             with contextlib.suppress(OSError, ValueError, IndexError):
-                waits[tid] = int(os.pread(fd, 128, 0).split()[1])
-        return _Reading(now, stall, waits)
+                ran, waited = os.pread(fd, 128, 0).split()[:2]
+                cpu[tid] = (int(ran), int(waited))
+        return _Reading(now, stall, cpu)
 
 
 def _open_or_none(path: str) -> int | None:

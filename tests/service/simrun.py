@@ -76,7 +76,10 @@ def run_sim(
                 if isinstance(result, dict):
                     kept.update(result)
 
-        summary = run_service(robot.description, links, duration=duration, script=each_tick)
+        summary = run_service(
+            robot.description, links, duration=duration, script=each_tick,
+            device_pids=robot.device_pids,
+        )
         history = robot.request("history")
         limp = robot.request("limp")
     times = np.array([h[0] for h in history])
