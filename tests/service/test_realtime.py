@@ -20,7 +20,7 @@ from firmware_host.realtime import RealtimeReport
 
 _CHILD = textwrap.dedent(
     """
-    import ctypes, dataclasses, gc, json, os, resource, sys, threading
+    import ctypes, dataclasses, gc, json, os, resource, subprocess, sys, threading
     from firmware_host.realtime import apply_realtime
 
     libc = ctypes.CDLL(None)
@@ -64,6 +64,12 @@ _CHILD = textwrap.dedent(
         out["report"] = dataclasses.asdict(report)
     out["after"] = observe()
     out["other_policy"] = os.sched_getscheduler(other.native_id)
+    if mode == "privileged":
+        child = subprocess.run(
+            [sys.executable, "-c", "import os; print(os.sched_getscheduler(0))"],
+            capture_output=True, text=True, check=True,
+        )
+        out["child_policy"] = int(child.stdout)
     release.set()
     other.join()
     print(json.dumps(out))
@@ -101,8 +107,10 @@ def test_with_privileges_the_calling_thread_alone_becomes_fifo_and_memory_is_loc
     assert report.warning is None
     assert report.timer_slack_ns <= 1  # recent kernels report 0 slack for RT threads
     assert out["before"]["policy"] == os.SCHED_OTHER
-    assert out["after"]["policy"] == os.SCHED_FIFO
+    assert out["after"]["policy"] == os.SCHED_FIFO | os.SCHED_RESET_ON_FORK
     assert out["other_policy"] == os.SCHED_OTHER  # only the calling thread
+    # Nor anything it starts later (a recorder, a simulator, a test's CPU hog).
+    assert out["child_policy"] == os.SCHED_OTHER
     assert out["before"]["locked_kb"] == 0
     assert out["after"]["locked_kb"] > 1000  # the interpreter's pages, at least
     assert out["before"]["frozen"] == 0 < out["after"]["frozen"]
