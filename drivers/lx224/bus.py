@@ -10,9 +10,16 @@ One :class:`LX224Bus` per serial port (DESIGN §2 step 1 and 5, reference §5):
   :attr:`wake_at` has passed) until the tick deadline gives the full read rate; a service
   that calls ``collect`` once per tick still works, with one read per tick.
 - Nothing is ever transmitted while a reply is due: a write batch or torque command that
-  arrives then waits until the reply is in or its deadline has passed. A read is only sent
-  if its reply, turnaround included, is expected before the next tick, so only a late or
-  missing reply can delay a write (by at most ``reply_timeout``; ``stats.batches_deferred``).
+  arrives then waits until the reply is in or its deadline has passed. A reply's deadline
+  is dated from the clock read *after* the port accepted the request, so a thread held up
+  between planning and writing cannot declare a reply missed that is still to come.
+- A read is only sent if its reply, turnaround included, is expected before the next
+  tick, so only a late or missing reply can delay a write (by at most ``reply_timeout``;
+  ``stats.batches_deferred``). The turnaround is measured per bus (:attr:`turnaround`):
+  each reply's arrival after its bytes left the wire updates a running estimate
+  (``timing.TurnaroundEstimate``), which starts at ``reply_latency``. The first read of a
+  tick is planned with at most ``reply_latency``, so that an estimate inflated by a
+  stall (or a caller that collects once per tick) cannot stop the reads that correct it.
 - Reads go round-robin over positions, voltage and temperature at a lower rate
   (``schedule``). A servo that misses a reply is asked again at once, so one that stops
   answering is reported (``responding`` False) within a tick or two of its turn.
@@ -48,10 +55,10 @@ from drivers.lx224.protocol import (
 )
 from drivers.lx224.schedule import ReadSchedule
 from drivers.lx224.serve import serve_until, wait_readable
-from drivers.lx224.timing import RateReport, byte_time, sustainable_rate
+from drivers.lx224.timing import RateReport, TurnaroundEstimate, byte_time, sustainable_rate
 from drivers.lx224.wire import parse_frames
 
-DEFAULT_REPLY_LATENCY_S = 3e-4  # servo latency + host turnaround per read (unmeasured, §3)
+DEFAULT_REPLY_LATENCY_S = 3e-4  # turnaround per read until measured (reference §3)
 DEFAULT_REPLY_TIMEOUT_S = 3e-3  # covers a USB adapter with its latency timer at 1 ms
 _READS = (Command.POS_READ, Command.VIN_READ, Command.TEMP_READ)
 _PLAUSIBLE_UNITS = (-250, 1250)  # POS_READ is signed and may stray outside 0..1000 (§2)
@@ -60,12 +67,15 @@ _PLAUSIBLE_UNITS = (-250, 1250)  # POS_READ is signed and may stray outside 0..1
 @dataclass(frozen=True)
 class _Pending:
     """An outstanding read: no reply to it can be complete before ``earliest`` (request
-    sent, reply bytes transmitted); it is expected by ``expected`` and missed at
-    ``deadline``. Anything matching it earlier is a late reply to an older request."""
+    and reply bytes on the wire from the latest clock reading before the write); its
+    bytes have left the wire by ``wire_end`` at the latest (the same, dated from after the
+    write), it is expected by ``expected`` and missed at ``deadline``. Anything matching
+    it before ``earliest`` is a late reply to an older request."""
 
     index: int
     command: Command
     earliest: float
+    wire_end: float
     expected: float
     deadline: float
 
@@ -79,7 +89,8 @@ class LX224Bus:
     ``tick_period`` [s]: the service's tick, the budget for reads. ``telemetry_every``:
     one read slot in this many reads voltage or temperature (0 = never). ``move_time``
     [s]: the MOVE_TIME_WRITE time (default one tick, so servos interpolate between
-    setpoints). ``reply_latency`` [s]: servo latency plus host turnaround assumed per read.
+    setpoints). ``reply_latency`` [s]: servo latency plus host turnaround assumed per read
+    until the driver has measured it (:attr:`turnaround`).
     ``reply_timeout`` [s]: how long after the expected reply a read counts as missed.
     ``miss_limit``: consecutive misses before a servo is reported not responding.
     ``vin_range_mv``, ``max_temperature_c``: health thresholds. ``clock``: the clock
@@ -120,6 +131,8 @@ class LX224Bus:
         self.tick_period = tick_period
         self.telemetry_every = telemetry_every
         self.reply_latency = reply_latency
+        self._turnaround = TurnaroundEstimate(reply_latency, reply_timeout)
+        self._tick_reads = 0
         self.reply_timeout = reply_timeout
         self._bt = byte_time(baud)
         self._clock = clock
@@ -132,6 +145,8 @@ class LX224Bus:
         self._reply_bytes = {c: reply_length(c) + 3 for c in _READS}
         self._units = np.full(n, np.nan)
         self._rx = bytearray()
+        # When the wire is free of our bytes, at the earliest and at the latest.
+        self._tx_free_from = -math.inf
         self._tx_free_at = -math.inf
         self._tick_end = -math.inf
         self._batch: bytes | None = None
@@ -175,6 +190,7 @@ class LX224Bus:
             self._stats.batches_superseded += 1
         self._batch = self._map.encode_moves(self._map.to_units(radians))
         self._tick_end = now + self.tick_period
+        self._tick_reads = 0
         if self._pending is not None and now < self._pending.deadline:
             self._stats.batches_deferred += 1
         self._pump(now)
@@ -186,6 +202,7 @@ class LX224Bus:
             return
         self._stats.ticks += 1
         self._tick_end = now + self.tick_period
+        self._tick_reads = 0
         self._pump(now)
 
     @property
@@ -220,9 +237,16 @@ class LX224Bus:
             raise OSError(f"servo bus {self.url!r} has no file descriptor")
         return self._port.fd
 
+    @property
+    def turnaround(self) -> float:
+        """The turnaround per read [s] reads are planned with: measured on this bus (see
+        ``timing.TurnaroundEstimate``), ``reply_latency`` until the first measurement."""
+        return self._turnaround.budget
+
     def sustainable_rate(self, n_servos: int, tick_period: float) -> RateReport:
-        """What this bus's settings sustain for ``n_servos`` at ``tick_period`` [s]."""
-        return sustainable_rate(n_servos, tick_period, self.baud, self.reply_latency)
+        """What this bus sustains for ``n_servos`` at ``tick_period`` [s], at the
+        :attr:`turnaround` measured so far."""
+        return sustainable_rate(n_servos, tick_period, self.baud, self._turnaround.budget)
 
     # -- outside the tick -----------------------------------------------------------------
 
@@ -346,6 +370,7 @@ class LX224Bus:
                 and max(now, self._clock()) >= p.earliest
             ):
                 self._pending = None
+                self._turnaround.add(max(now, self._clock()) - p.wire_end)
                 in_time = True
             else:
                 self._stats.late_replies += 1
@@ -359,10 +384,13 @@ class LX224Bus:
         reply is not declared missed, and the bus not reused, while it may still come."""
         p = self._pending
         if p is not None and self._map.ids[p.index] == servo_id and int(p.command) == command:
-            expected = now + self.reply_latency + self._reply_bytes[p.command] * self._bt
+            wire_end = max(now, self._clock()) + self._reply_bytes[p.command] * self._bt
+            expected = wire_end + self._turnaround.budget
             if expected > p.expected:
                 deadline = max(p.deadline, expected + self.reply_timeout)
-                self._pending = _Pending(p.index, p.command, p.earliest, p.expected, deadline)
+                self._pending = _Pending(
+                    p.index, p.command, p.earliest, wire_end, p.expected, deadline
+                )
 
     def _store(self, index: int, command: Command, value: int, now: float, in_time: bool) -> None:
         if command is Command.POS_READ:
@@ -389,38 +417,58 @@ class LX224Bus:
             consecutive = self._health.miss(pending.index)
             self._schedule.missed(pending.index, pending.command, consecutive)
             self._flush_partial(now)
-        # A caller's ``now`` can be stale by a scheduling stall; a request that left later
-        # than the driver believes would time out early and collide with its own reply.
-        start = max(now, self._tx_free_at, self._clock())
+        # A caller's ``now`` can be stale by a scheduling stall: plan from the clock too.
+        before = max(now, self._tx_free_from, self._clock())
         out = bytearray(self._control)
         if self._batch is not None:
             if self._tx_free_at > now:  # the last batch is still on the wire
                 return
             out += self._batch
-            self._batch = None
-            self._stats.batches_sent += 1
         read = self._schedule.next()
+        request = b""
         if read is not None:
             index, command = read
-            request = self._requests[command][index]
-            earliest = start + (len(out) + len(request) + self._reply_bytes[command]) * self._bt
-            expected = earliest + self.reply_latency
-            if expected <= self._tick_end + 1e-9:  # latency allowance includes turnaround
+            wire = (len(out) + len(self._requests[command][index])) * self._bt
+            reply_end = before + wire + self._reply_bytes[command] * self._bt
+            turnaround = self._turnaround.budget
+            if self._tick_reads == 0:  # so that a wrong estimate cannot stop all reads
+                turnaround = min(turnaround, self.reply_latency)
+            if reply_end + turnaround <= self._tick_end + 1e-9:
+                request = self._requests[command][index]
                 out += request
-                self._schedule.sent(index, command)
-                self._pending = _Pending(
-                    index, command, earliest, expected, expected + self.reply_timeout
-                )
-                self._stats.reads_sent += 1
-        if out:
-            self._control.clear()
-            try:
-                self._port.write(bytes(out))
-            except DeviceIOError as err:
-                self._fail(err)
-                return
-            self._stats.bytes_sent += len(out)
-            self._tx_free_at = start + len(out) * self._bt
+        if not out:
+            return
+        try:
+            self._port.write(bytes(out))
+        except DeviceIOError as err:
+            self._fail(err)
+            return
+        # The bytes went out no earlier than ``before`` and no later than ``after``: the
+        # reply can be complete from the first on, and is still due until the second says.
+        after = max(now, self._tx_free_at, self._clock())
+        self._control.clear()
+        if self._batch is not None:
+            self._batch = None
+            self._stats.batches_sent += 1
+        self._stats.bytes_sent += len(out)
+        self._tx_free_from = before + len(out) * self._bt
+        self._tx_free_at = after + len(out) * self._bt
+        if request and read is not None:
+            index, command = read
+            self._schedule.sent(index, command)
+            reply_bytes = self._reply_bytes[command] * self._bt
+            wire_end = self._tx_free_at + reply_bytes
+            expected = wire_end + self._turnaround.budget
+            self._pending = _Pending(
+                index,
+                command,
+                self._tx_free_from + reply_bytes,
+                wire_end,
+                expected,
+                expected + self.reply_timeout,
+            )
+            self._stats.reads_sent += 1
+            self._tick_reads += 1
 
     def _flush_partial(self, now: float) -> None:
         """After a timeout nothing more belongs to a half-received candidate frame: drop

@@ -81,3 +81,43 @@ def sustainable_rate(
         full_cycle_rate_hz=1.0 / full,
         wire_limit_full_cycle_hz=1.0 / (write_s + n_servos * read_wire),
     )
+
+
+class TurnaroundEstimate:
+    """A bus's measured turnaround per read [s]: the time the wire stands idle between a
+    reply's last byte (as the byte counts date it) and the host's next request, i.e. the
+    servo's latency, the adapter's and the host's delays together (reference §3–§5).
+
+    Smoothed as TCP smooths round-trip times (RFC 6298 §2: gains 1/8 and 1/4), starting
+    from ``prior``. A sample is clipped to 0…``ceiling`` (a slower reply would have been
+    declared missed) and to ``GROWTH`` × the larger of budget and prior, so that one stall
+    of the host moves the estimate by a bounded step while a real change is followed
+    within a few replies. ``budget`` = mean + ``DEVIATIONS`` × mean deviation is what a
+    read is planned with: most reads turn around within it, so a tick planned for n reads
+    gets them all without idling for the rare slow one.
+    """
+
+    DEVIATIONS = 2.0
+    GROWTH = 4.0
+
+    def __init__(self, prior: float, ceiling: float) -> None:
+        if prior < 0 or ceiling <= 0:
+            raise ValueError("need prior ≥ 0 and ceiling > 0")
+        self.mean = prior
+        self.deviation = 0.0
+        self.samples = 0
+        self._ceiling = ceiling
+        self._prior = prior
+
+    def add(self, sample: float) -> None:
+        """Take one measured turnaround [s]."""
+        s = min(max(sample, 0.0), self._ceiling, self.GROWTH * max(self.budget, self._prior))
+        error = s - self.mean
+        self.mean += error / 8
+        self.deviation += (abs(error) - self.deviation) / 4
+        self.samples += 1
+
+    @property
+    def budget(self) -> float:
+        """Turnaround [s] to plan one read with."""
+        return self.mean + self.DEVIATIONS * self.deviation

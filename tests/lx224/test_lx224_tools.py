@@ -5,9 +5,8 @@ from __future__ import annotations
 import json
 import signal
 import subprocess
-import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -174,28 +173,6 @@ def test_missing_port_and_absent_servo_are_clear_errors(make_sim: MakeSim, capsy
     with pytest.raises(SystemExit):
         main(["servo", "read", "--port", sim.port, "--id", "300"])
     assert "outside 0..253" in capsys.readouterr().err
-
-
-@pytest.fixture
-def sim_process() -> Iterator[Callable[..., tuple[subprocess.Popen[str], list[Any]]]]:
-    """Start ``gaitd servo sim`` processes; each is stopped with SIGINT and reaped."""
-    procs: list[subprocess.Popen[str]] = []
-
-    def start(*argv: str) -> tuple[subprocess.Popen[str], list[Any]]:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "firmware_host.cli", "servo", "sim", "--json", *argv],
-            stdout=subprocess.PIPE,
-            text=True,
-        )
-        procs.append(proc)
-        assert proc.stdout is not None
-        return proc, json.loads(proc.stdout.readline())["buses"]
-
-    yield start
-    for proc in procs:
-        if proc.poll() is None:
-            proc.kill()
-        proc.communicate()
 
 
 def stop(proc: subprocess.Popen[str]) -> int:
