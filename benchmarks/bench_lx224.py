@@ -1,35 +1,43 @@
-"""LX-224HV bus driver: sustained cycle rate against the wire-time limit and a lock-step baseline.
+"""LX-224HV bus driver: position sweeps and cycles against the wire ceiling and a lock-step loop.
 
-For 18 servos on 1, 2 and 3 buses at 115200 baud (issue 3, reference §5), the driver runs
-a fixed-period loop at the tick it claims (``sustainable_rate``) for two cycles:
+For 18 servos on 1, 2 and 3 buses at 115200 baud (issues 3 and 11, reference §5), two
+cycles, each run two ways on the same simulated buses:
 
-- ``stream``: every servo's MOVE_TIME_WRITE plus one read per bus per tick;
-- ``full``: every servo written and every servo read each tick.
+- ``stream``: every servo's MOVE_TIME_WRITE plus one position read per bus per cycle;
+- ``full``: every servo written and every servo's position read per cycle (a sweep).
 
-A cycle is a tick: all writes plus the reads the driver actually got answered in it
-(``reads/tick``; fewer than planned when the host is slow to turn a reply around). Its
-wire-time limit is its bytes at 86.8 µs each with zero latency (one bus: 180 bytes of
-writes ≈ 15.6 ms, + 14 bytes per read), and ``drv/lim`` = cycles per second ÷ that limit:
-the fraction of wire time the driver keeps busy. The lock-step baseline does the planned
-cycle the way common Python servo libraries do (one ``write()`` per packet, then per read
-write the request and block for its reply, bus after bus from one thread), as fast as it
-can; ``drv/lock`` compares wire time kept busy. CPU per tick is the driver thread's CPU
-time (``write`` plus the ``collect`` calls inside ``serve_until``).
+``lockstep`` is the baseline: the loop of pylx16a and most Python servo libraries, one
+``write()`` per packet, then per read write the request and block until its 8-byte reply
+is in, checksum checked, bus after bus from one thread, as fast as it can. ``driver`` is
+``LX224Bus`` at the tick it claims for the cycle from the turnaround it measured during a
+warm-up (``sustainable_rate``), served by ``serve_until``; reads are positions only
+(``telemetry_every=0``), as in the lock-step loop.
 
-The simulators run in a separate ``gaitd servo sim`` process (as a real bus is outside the
-host), which reports the collisions it saw when stopped.
+``cycles/s`` counts cycles whose writes went out, ``sweeps/s`` position reads answered per
+servo and second; ``ceiling`` is the cycle's bytes at 86.8 µs each with zero latency (one
+bus, full: 180 + 18 × 14 bytes = 37.5 ms, 26.7 Hz) and ``/ceil`` the rate of the cycle's
+figure of merit (stream: cycles/s, full: sweeps/s) against it; ``/lock`` the same against
+the lock-step loop. ``turn`` is the driver's measured turnaround per read (the budget it
+plans with). CPU per tick is the driver thread's CPU time per tick. ``coll`` counts
+collisions the simulator saw, ``missed`` replies that never came in time (lock-step: short
+reads).
 
-    python benchmarks/bench_lx224.py [--quick]
+The simulated servos run in a child process (as a real bus is outside the host), at
+real-time priority where this user may, with ``--latency-us`` servo latency (default 150).
+
+    python benchmarks/bench_lx224.py [--quick] [--latency-us 150]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 import tty
 from dataclasses import dataclass
@@ -38,52 +46,91 @@ from typing import Any
 import numpy as np
 import serial
 
-from drivers.lx224.bus import (
-    DEFAULT_REPLY_LATENCY_S,
-    LX224Bus,
-    serve_until,
-)
+from drivers.lx224.bus import DEFAULT_REPLY_LATENCY_S, LX224Bus, serve_until
 from drivers.lx224.joints import ServoJoint
 from drivers.lx224.protocol import Command, encode_reply, encode_request
-from drivers.lx224.timing import READ_REPLY_BYTES, READ_REQUEST_BYTES, byte_time, sustainable_rate
+from drivers.lx224.timing import (
+    MOVE_BYTES,
+    READ_REPLY_BYTES,
+    READ_REQUEST_BYTES,
+    byte_time,
+    sustainable_rate,
+)
+from drivers.lx224.wire import checksum
+from sim_stub.lx224_bus import SimServoBus
 
 BAUD = 115200
 N_SERVOS = 18
-# Above the driver's 3 ms default: on a shared machine the simulator process is sometimes
-# scheduled late by more than that, which would look like (and cause) a late reply.
-REPLY_TIMEOUT_S = 0.01
+# Above the driver's 3 ms default: on a shared machine the pty's transfer is at times
+# late by more than that, which would look like (and cause) a late reply.
+REPLY_TIMEOUT_S = 0.05
+LOCKSTEP_TIMEOUT_S = 0.05  # pyserial read timeout of the lock-step loop
 
 
 @dataclass
 class Row:
     buses: int
     cycle: str
-    claimed_hz: float
-    driver_hz: float
-    reads_per_tick: float  # answered, per bus
-    limit_hz: float  # for the bytes of the driver's average cycle
-    lockstep_hz: float
-    lockstep_limit_hz: float  # for the bytes of the planned cycle
+    loop: str
+    cycles_hz: float
+    sweeps_hz: float
+    ceiling_hz: float
+    turnaround_us: float
     collisions: int
     missed: int
     cpu_median_us: float
     cpu_p99_us: float
 
+    @property
+    def merit_hz(self) -> float:
+        """What the cycle is for: stream = cycles/s, full = sweeps/s."""
+        return self.cycles_hz if self.cycle == "stream" else self.sweeps_hz
 
-class SimProcess:
-    """``gaitd servo sim`` in a child process: the ports, then its counters when stopped."""
 
-    def __init__(self, buses: int) -> None:
+def serve_device(buses: int, latency_s: float) -> int:
+    """The child process: simulated servos on ``buses`` ptys until SIGINT; SIGUSR1 prints
+    the collisions so far (one JSON line)."""
+    with contextlib.suppress(OSError):  # the simulator threads started below inherit it
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+    per = N_SERVOS // buses
+    groups = [list(range(1 + b * per, 1 + (b + 1) * per)) for b in range(buses)]
+    sims = [SimServoBus(ids, latency_s=latency_s) for ids in groups]
+    wake, stop = threading.Event(), threading.Event()
+
+    def on_signal(signum: int, frame: object) -> None:
+        if signum == signal.SIGINT:
+            stop.set()
+        wake.set()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGUSR1, on_signal)
+    try:
+        for sim in sims:
+            sim.start()
+        ports = [{"port": s.port, "ids": ids} for s, ids in zip(sims, groups, strict=True)]
+        print(json.dumps({"buses": ports}), flush=True)
+        while not stop.is_set():
+            wake.wait()
+            wake.clear()
+            print(json.dumps({"collisions": sum(s.collisions for s in sims)}), flush=True)
+    finally:
+        for sim in sims:
+            sim.close()
+    return 0
+
+
+class Device:
+    """The child process of :func:`serve_device`: its ports, then its collision count."""
+
+    def __init__(self, buses: int, latency_s: float) -> None:
         self.proc = subprocess.Popen(
             [
                 sys.executable,
-                "-m",
-                "firmware_host.verbs.servo_sim",  # = gaitd servo sim, quicker to start
-                "--json",
-                "--count",
-                str(N_SERVOS),
-                "--buses",
+                __file__,
+                "--device",
                 str(buses),
+                "--latency-us",
+                str(latency_s * 1e6),
             ],
             stdout=subprocess.PIPE,
             text=True,
@@ -92,78 +139,164 @@ class SimProcess:
         self.buses: list[dict[str, Any]] = json.loads(self.proc.stdout.readline())["buses"]
 
     def collisions(self) -> int:
-        """Collisions so far on all its buses (asks with SIGUSR1)."""
         assert self.proc.stdout is not None
         self.proc.send_signal(signal.SIGUSR1)
-        return sum(c["collisions"] for c in json.loads(self.proc.stdout.readline())["counters"])
+        count: int = json.loads(self.proc.stdout.readline())["collisions"]
+        return count
 
     def stop(self) -> None:
         self.proc.send_signal(signal.SIGINT)
         self.proc.communicate(timeout=10)
 
 
-def cycle_bytes(servos: int, reads: float) -> float:
-    """Bytes one bus carries per cycle: a MOVE_TIME_WRITE per servo, 6 + 8 per read."""
-    return servos * 10 + reads * (READ_REQUEST_BYTES + READ_REPLY_BYTES)
+def ceiling_hz(servos: int, reads: int) -> float:
+    """Cycles per second one bus carries at zero latency: a MOVE_TIME_WRITE per servo,
+    6 + 8 bytes per read."""
+    return 1.0 / (
+        (servos * MOVE_BYTES + reads * (READ_REQUEST_BYTES + READ_REPLY_BYTES)) * byte_time(BAUD)
+    )
 
 
 def joints(ids: list[int]) -> list[ServoJoint]:
     return [ServoJoint(servo_id=i, name=f"s{i}", lower=-1.0, upper=1.0) for i in ids]
 
 
-def run_driver(
-    sim: SimProcess, reads: int, ticks: int
-) -> tuple[float, float, float, int, np.ndarray]:
-    """Drive every bus for ``ticks`` at the period the driver claims; (claimed Hz, ticks
-    whose writes went out per second, answered reads per tick per bus, replies missed,
-    CPU seconds per tick)."""
-    ids = [b["ids"] for b in sim.buses]
-    report = sustainable_rate(max(len(i) for i in ids), 1.0, BAUD, DEFAULT_REPLY_LATENCY_S)
-    period = report.write_s + DEFAULT_REPLY_LATENCY_S + reads * report.read_s
+def drive(buses: list[LX224Bus], period: float, ticks: int, first: int = 0) -> np.ndarray:
+    """``ticks`` ticks at ``period`` [s]; the driver thread's CPU seconds per tick."""
+    cpu = np.empty(ticks)
+    deadline = time.monotonic()
+    for k in range(ticks):
+        c0 = time.thread_time()
+        for bus in buses:
+            bus.collect(time.monotonic())
+            n = len(bus.positions)
+            bus.write(0.3 * np.sin(0.2 * (first + k) + np.arange(n)), time.monotonic())
+        deadline += period
+        serve_until(buses, deadline)
+        cpu[k] = time.thread_time() - c0
+    return cpu
+
+
+def run_driver(device: Device, cycle: str, ticks: int) -> Row:
+    """Warm up at the claim made from the prior turnaround, then run ``ticks`` at the
+    claim made from the measured one."""
+    groups = [b["ids"] for b in device.buses]
+    per_bus = len(groups[0])
+    reads = 1 if cycle == "stream" else per_bus
+
+    def period_for(bus: LX224Bus) -> float:
+        r = bus.sustainable_rate(per_bus, 1.0)
+        return r.write_s + bus.turnaround + reads * r.read_s
+
     buses = [
         LX224Bus(
-            b["port"], joints(i), echo=False, tick_period=period, reply_timeout=REPLY_TIMEOUT_S
+            b["port"],
+            joints(ids),
+            echo=False,
+            tick_period=1.0,
+            telemetry_every=0,
+            reply_timeout=REPLY_TIMEOUT_S,
         )
-        for b, i in zip(sim.buses, ids, strict=True)
+        for b, ids in zip(device.buses, groups, strict=True)
     ]
     try:
-        cpu = np.empty(ticks)
-        deadline = start = time.monotonic()
-        for k in range(ticks):
-            c0 = time.thread_time()
-            for bus in buses:
-                bus.write(0.3 * np.sin(0.2 * k + np.arange(len(bus.positions))), time.monotonic())
-            deadline += period
-            serve_until(buses, deadline)
-            cpu[k] = time.thread_time() - c0
+        for bus in buses:
+            bus.tick_period = period_for(bus)
+        drive(buses, max(b.tick_period for b in buses), max(20, ticks // 4))
+        serve_until(buses, time.monotonic() + 3 * REPLY_TIMEOUT_S)
+        period = max(period_for(b) for b in buses)
+        for bus in buses:
+            bus.tick_period = period
+        before = [b.stats for b in buses]
+        collisions = device.collisions()
+        start = time.monotonic()
+        cpu = drive(buses, period, ticks, first=10_000)
         elapsed = time.monotonic() - start
         serve_until(buses, time.monotonic() + 3 * REPLY_TIMEOUT_S)  # the last replies
-        sent = min(b.stats.batches_sent for b in buses)
-        answered = min(b.stats.replies - b.stats.late_replies for b in buses)
-        missed = sum(b.stats.replies_missed for b in buses)
-        return 1.0 / period, sent / elapsed, answered / max(sent, 1), missed, cpu
+        collisions = device.collisions() - collisions
+        after = [b.stats for b in buses]
+        sent = min(a.batches_sent - b.batches_sent for a, b in zip(after, before, strict=True))
+        answered = min(
+            (a.replies - a.late_replies) - (b.replies - b.late_replies)
+            for a, b in zip(after, before, strict=True)
+        )
+        missed = sum(
+            a.replies_missed - b.replies_missed for a, b in zip(after, before, strict=True)
+        )
+        return Row(
+            len(buses),
+            cycle,
+            "driver",
+            sent / elapsed,
+            answered / per_bus / elapsed,
+            ceiling_hz(per_bus, reads),
+            max(b.turnaround for b in buses) * 1e6,
+            collisions,
+            missed,
+            float(np.median(cpu) * 1e6),
+            float(np.percentile(cpu, 99) * 1e6),
+        )
     finally:
         for bus in buses:
             bus.close()
 
 
-def run_lockstep(sim: SimProcess, reads: int, cycles: int) -> float:
-    """The same cycle, one packet per write and one blocking round trip per read."""
-    ports = [serial.serial_for_url(b["port"], baudrate=BAUD, timeout=0.05) for b in sim.buses]
+def run_lockstep(device: Device, cycle: str, cycles: int) -> Row:
+    """The pylx16a loop: per servo one write() of its move, then per read the request and
+    a blocking read of the reply, checked, before the next; bus after bus."""
+    ports = [
+        serial.serial_for_url(b["port"], baudrate=BAUD, timeout=LOCKSTEP_TIMEOUT_S)
+        for b in device.buses
+    ]
+    per_bus = len(device.buses[0]["ids"])
+    reads = 1 if cycle == "stream" else per_bus
+    short = answered = 0
     try:
-        start = time.monotonic()
+        collisions = device.collisions()
+        cpu = np.empty(cycles)
         rr = [0] * len(ports)
+        start = time.monotonic()
         for k in range(cycles):
-            for p, (port, b) in enumerate(zip(ports, sim.buses, strict=True)):
+            c0 = time.thread_time()
+            for p, (port, b) in enumerate(zip(ports, device.buses, strict=True)):
                 for i, servo_id in enumerate(b["ids"]):
                     pos = round(500 + 70 * np.sin(0.2 * k + i))
                     port.write(encode_request(servo_id, Command.MOVE_TIME_WRITE, pos, 20))
                 for _ in range(reads):
-                    servo_id = b["ids"][rr[p] % len(b["ids"])]
+                    servo_id = b["ids"][rr[p] % per_bus]
                     rr[p] += 1
-                    port.write(encode_request(servo_id, Command.POS_READ))
-                    port.read(READ_REPLY_BYTES)
-        return cycles / (time.monotonic() - start)
+                    port.write(
+                        bytes(
+                            (
+                                0x55,
+                                0x55,
+                                servo_id,
+                                3,
+                                int(Command.POS_READ),
+                                checksum(bytes((servo_id, 3, int(Command.POS_READ)))),
+                            )
+                        )
+                    )
+                    reply = port.read(READ_REPLY_BYTES)
+                    if len(reply) != READ_REPLY_BYTES or checksum(reply[2:-1]) != reply[-1]:
+                        short += 1
+                    else:
+                        answered += 1
+            cpu[k] = time.thread_time() - c0
+        elapsed = time.monotonic() - start
+        return Row(
+            len(ports),
+            cycle,
+            "lockstep",
+            cycles / elapsed,
+            answered / len(ports) / per_bus / elapsed,
+            ceiling_hz(per_bus, reads),
+            float("nan"),
+            device.collisions() - collisions,
+            short,
+            float(np.median(cpu) * 1e6),
+            float(np.percentile(cpu, 99) * 1e6),
+        )
     finally:
         for port in ports:
             port.close()
@@ -217,58 +350,47 @@ def hot_costs(n: int, blocks: int = 5) -> tuple[float, float]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="a short run (for the test)")
+    parser.add_argument(
+        "--latency-us", type=float, default=150.0, help="simulated servo latency (µs)"
+    )
+    parser.add_argument("--device", type=int, metavar="BUSES", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
-    ticks = 6 if args.quick else 200
-    bt = byte_time(BAUD)
-    rows = []
+    latency = args.latency_us * 1e-6
+    if args.device is not None:
+        return serve_device(args.device, latency)
+    ticks = 10 if args.quick else 200
+    rows: list[Row] = []
     for n_buses in (1, 2, 3):
-        per_bus = N_SERVOS // n_buses
-        sim = SimProcess(n_buses)
+        device = Device(n_buses, latency)
         try:
-            for cycle, reads in (("stream", 1), ("full", per_bus)):
-                before = sim.collisions()
-                claimed, ticks_hz, got, missed, cpu = run_driver(sim, reads, ticks)
-                collisions = sim.collisions() - before
-                lockstep = run_lockstep(sim, reads, max(5, ticks // 4))
-                rows.append(
-                    Row(
-                        n_buses,
-                        cycle,
-                        claimed,
-                        ticks_hz,
-                        got,
-                        1.0 / (cycle_bytes(per_bus, got) * bt),
-                        lockstep,
-                        1.0 / (cycle_bytes(per_bus, reads) * bt),
-                        collisions,
-                        missed,
-                        float(np.median(cpu) * 1e6),
-                        float(np.percentile(cpu, 99) * 1e6),
-                    )
-                )
+            for cycle in ("stream", "full"):
+                rows.append(run_lockstep(device, cycle, max(5, ticks // 2)))
+                rows.append(run_driver(device, cycle, ticks))
         finally:
-            sim.stop()
+            device.stop()
     write_us, collect_us = hot_costs(100 if args.quick else 400)
     print(
-        f"LX-224HV driver, {N_SERVOS} servos at {BAUD} baud, {ticks} ticks per row "
-        f"(reply latency allowance {DEFAULT_REPLY_LATENCY_S * 1e3:g} ms, timeout "
-        f"{REPLY_TIMEOUT_S * 1e3:g} ms; simulator in its own process)"
+        f"LX-224HV, {N_SERVOS} servos at {BAUD} baud, servo latency {args.latency_us:g} µs, "
+        f"{ticks} driver ticks per row (reply timeout {REPLY_TIMEOUT_S * 1e3:g} ms; "
+        "simulator in its own process); rates in Hz, turnaround and CPU in µs"
     )
     head = (
-        f"{'buses':>5} {'cycle':>6} {'claim Hz':>8} {'ticks/s':>7} {'reads/tick':>10} "
-        f"{'limit Hz':>8} {'drv/lim':>7} {'lockstep Hz':>11} {'lock/lim':>8} {'drv/lock':>8} "
-        f"{'coll':>4} {'missed':>6} {'CPU/tick median':>15} {'p99':>8}"
+        f"{'buses':>5} {'cycle':>6} {'loop':>8} {'cycles/s':>8} {'sweeps/s':>8} "
+        f"{'ceiling':>7} {'/ceil':>5} {'/lock':>5} {'turn':>5} {'coll':>4} {'missed':>6} "
+        f"{'CPU/tick':>8} {'p99':>8}"
     )
     print(head)
     print("-" * len(head))
+    lock: dict[tuple[int, str], float] = {}
     for r in rows:
-        drv = r.driver_hz / r.limit_hz
-        lock = r.lockstep_hz / r.lockstep_limit_hz
+        if r.loop == "lockstep":
+            lock[(r.buses, r.cycle)] = r.merit_hz
+        turn = "-" if np.isnan(r.turnaround_us) else f"{r.turnaround_us:.0f}"
         print(
-            f"{r.buses:>5} {r.cycle:>6} {r.claimed_hz:>8.1f} {r.driver_hz:>7.1f} "
-            f"{r.reads_per_tick:>10.1f} {r.limit_hz:>8.1f} {drv:>7.0%} {r.lockstep_hz:>11.1f} "
-            f"{lock:>8.0%} {drv / lock:>8.2f} {r.collisions:>4} {r.missed:>6} "
-            f"{r.cpu_median_us:>12.0f} µs {r.cpu_p99_us:>5.0f} µs"
+            f"{r.buses:>5} {r.cycle:>6} {r.loop:>8} {r.cycles_hz:>8.1f} {r.sweeps_hz:>8.1f} "
+            f"{r.ceiling_hz:>7.1f} {r.merit_hz / r.ceiling_hz:>5.0%} "
+            f"{r.merit_hz / lock[(r.buses, r.cycle)]:>5.2f} {turn:>5} {r.collisions:>4} "
+            f"{r.missed:>6} {r.cpu_median_us:>6.0f}µs {r.cpu_p99_us:>6.0f}µs"
         )
     print(
         f"hot (warm-cache) driver CPU: write() of 18 servos {write_us:.0f} µs, "

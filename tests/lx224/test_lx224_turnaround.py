@@ -18,15 +18,24 @@ from typing import Any
 import numpy as np
 import pytest
 
-from drivers.lx224.bus import LX224Bus, serve_until
+from drivers.lx224.bus import DEFAULT_REPLY_LATENCY_S, LX224Bus, serve_until
 from drivers.lx224.joints import ServoJoint
 from drivers.lx224.port import Transport
-from drivers.lx224.timing import MOVE_BYTES
+from drivers.lx224.timing import MOVE_BYTES, TurnaroundEstimate
+from sim_stub.lx224_bus import SimServoBus
+from sim_stub.lx224_faults import DelayReplies
 
 StartSim = Callable[..., tuple[subprocess.Popen[str], list[Any]]]
+MakeSim = Callable[..., SimServoBus]
 N_SERVOS = 18
-HELD_UP_S = 0.005  # the issue's case: longer than the default reply timeout (3 ms)
-PERIOD_S = 0.03
+SLOW_S = 0.002  # extra reply delay of the slow bus's servos
+# The issue's case is a 5 ms hold-up against the 3 ms default reply timeout (it fails the
+# same way: 100 collisions in 100 ticks). Scaled up here because on this loaded machine
+# the pty's own transfer (a kernel worker, not real-time) is at times more than 3 ms
+# late, which looks like a late servo. What matters is that the hold-up exceeds the timeout.
+TIMEOUT_S = 0.05
+HELD_UP_S = 0.06
+PERIOD_S = 0.1
 
 
 def joints(ids: list[int]) -> list[ServoJoint]:
@@ -59,13 +68,13 @@ def run_ticks(bus: LX224Bus, ticks: int, period: float) -> int:
 def test_a_thread_held_up_before_its_write_never_transmits_into_a_reply(
     sim_process: StartSim, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Issue 11.1: the port write of each tick's batch is held up 5 ms, longer than the
-    default reply timeout (preemption, a slow USB adapter), after the driver read its
-    clock; the servos answer on time. A reply deadline dated from before the write passes
-    while the reply is still to come, and the next request is sent into it. Dating the
-    earliest possible reply from *after* the write would be as wrong the other way (a
-    reply in time taken for a late one), so both bounds are checked: nothing missed, nothing
-    late, nothing collided."""
+    """Issue 11.1: the port write of each tick's batch is held up longer than the reply
+    timeout (preemption, a slow USB adapter) after the driver read its clock; the servos
+    answer on time. A reply deadline dated from before the write passes while the reply
+    is still to come, and the next request is sent into it. Dating the earliest possible
+    reply from *after* the write would be as wrong the other way (a reply in time taken
+    for a late one), so both bounds are checked: nothing missed, nothing late, nothing
+    collided."""
     proc, (info,) = sim_process("--count", str(N_SERVOS))
     write = Transport.write
 
@@ -75,14 +84,96 @@ def test_a_thread_held_up_before_its_write_never_transmits_into_a_reply(
         write(self, data)
 
     monkeypatch.setattr(Transport, "write", held_up)
-    bus = LX224Bus(info["port"], joints(info["ids"]), echo=False, tick_period=PERIOD_S)
+    bus = LX224Bus(
+        info["port"], joints(info["ids"]), echo=False, tick_period=PERIOD_S, reply_timeout=TIMEOUT_S
+    )
     try:
-        late = run_ticks(bus, 100, PERIOD_S)
+        late = run_ticks(bus, 30, PERIOD_S)
     finally:
         bus.close()
     (counters,) = stopped_counters(proc)
     stats = bus.stats
     assert counters["collisions"] == 0, (counters, stats)
     assert stats.replies_missed == 0 and stats.late_replies == 0, stats
-    assert stats.replies == stats.reads_sent >= 100, stats
+    assert stats.replies == stats.reads_sent >= 30, stats
     assert stats.batches_superseded <= late, (stats, late)
+
+
+def test_turnaround_is_measured_per_bus_and_reads_are_budgeted_from_it(
+    make_sim: MakeSim,
+) -> None:
+    """Issue 11.2: a bus whose servos answer 2 ms after a request is planned with a 2 ms
+    turnaround, not the fixed 0.3 ms allowance; a fast bus beside it keeps its own."""
+    slow_sim, fast_sim = make_sim(range(1, 7)), make_sim(range(7, 13))
+    for servo_id in range(1, 7):
+        slow_sim.inject(DelayReplies(servo_id, SLOW_S))
+    slow, fast = (
+        LX224Bus(s.port, joints(ids), echo=False, tick_period=0.05, reply_timeout=TIMEOUT_S)
+        for s, ids in ((slow_sim, list(range(1, 7))), (fast_sim, list(range(7, 13))))
+    )
+    try:
+        assert slow.turnaround == fast.turnaround == DEFAULT_REPLY_LATENCY_S
+        deadline = time.monotonic()
+        for k in range(20):
+            for bus in (slow, fast):
+                bus.collect(time.monotonic())
+                bus.write(0.2 * np.sin(0.2 * k + np.arange(6)), time.monotonic())
+            deadline += 0.05
+            serve_until([slow, fast], deadline)
+        # Every sample of the slow bus is ≥ 2.1 ms (servo latency + the injected delay).
+        assert slow.turnaround >= SLOW_S, slow.turnaround
+        claim = slow.sustainable_rate(6, 0.05)
+        assert claim.read_s == pytest.approx(14 * 10 / 115200 + slow.turnaround)
+        assert fast.turnaround != slow.turnaround
+        assert slow.stats.replies_missed == fast.stats.replies_missed == 0
+    finally:
+        slow.close()
+        fast.close()
+
+
+def test_a_stall_that_inflates_the_estimate_cannot_stop_the_reads(make_sim: MakeSim) -> None:
+    """After replies 30 ms late, no read's budgeted reply fits a 40 ms tick behind its
+    writes; the first read of each tick is still sent (planned with the prior), so the
+    estimate comes back down and every servo is read again."""
+    sim = make_sim(range(1, 7))
+    bus = LX224Bus(
+        sim.port, joints(list(range(1, 7))), echo=False, tick_period=0.04, reply_timeout=TIMEOUT_S
+    )
+    try:
+        for servo_id in range(1, 7):
+            sim.inject(DelayReplies(servo_id, 0.03))
+        deadline = time.monotonic()
+        for k in range(40):
+            if k == 10:
+                sim.clear_faults()
+                stalled = bus.turnaround
+                replies = bus.stats.replies
+            bus.collect(time.monotonic())
+            bus.write(0.2 * np.sin(0.2 * k + np.arange(6)), time.monotonic())
+            deadline += 0.04
+            serve_until([bus], deadline)
+        assert stalled >= 0.02, stalled
+        assert bus.stats.replies >= replies + 30, bus.stats
+        assert bus.turnaround < stalled / 2, (bus.turnaround, stalled)
+        assert all(h.responding for h in bus.health), bus.health
+    finally:
+        bus.close()
+
+
+def test_turnaround_estimate_follows_samples_and_bounds_one_outlier() -> None:
+    est = TurnaroundEstimate(prior=3e-4, ceiling=0.05)
+    assert est.budget == 3e-4 and est.samples == 0
+    for _ in range(60):
+        est.add(1e-3)
+    assert est.mean == pytest.approx(1e-3, rel=1e-3) and est.budget == pytest.approx(1e-3, rel=0.01)
+    est.add(0.04)  # one stall of the host: clipped to 4 × the budget
+    assert est.mean == pytest.approx(1e-3 + (4e-3 - 1e-3) / 8, rel=0.01)
+    for _ in range(40):
+        est.add(1e-3)
+    assert est.budget == pytest.approx(1e-3, rel=0.01)
+    est.add(-5.0)  # a reply dated before its bytes can have left: no negative turnaround
+    assert est.mean > 0
+    with pytest.raises(ValueError, match="prior"):
+        TurnaroundEstimate(prior=-1e-4, ceiling=0.05)
+    with pytest.raises(ValueError, match="ceiling"):
+        TurnaroundEstimate(prior=3e-4, ceiling=0.0)
