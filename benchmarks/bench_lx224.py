@@ -61,10 +61,11 @@ from sim_stub.lx224_bus import SimServoBus
 
 BAUD = 115200
 N_SERVOS = 18
-# Above the driver's 3 ms default: on a shared machine the pty's transfer is at times
-# late by more than that, which would look like (and cause) a late reply.
-REPLY_TIMEOUT_S = 0.05
-LOCKSTEP_TIMEOUT_S = 0.05  # pyserial read timeout of the lock-step loop
+# How long a reply may be late before it counts as missed, for both loops (the lock-step
+# loop's pyserial read timeout). Far above the driver's 3 ms default: on a loaded machine
+# the pty's transfer (a kernel worker, not real-time like the simulator) is at times
+# 50 ms late, which is no servo's doing. A longer wait changes no rate, only what counts.
+REPLY_TIMEOUT_S = 0.2
 
 
 @dataclass
@@ -177,6 +178,13 @@ def drive(buses: list[LX224Bus], period: float, ticks: int, first: int = 0) -> n
     return cpu
 
 
+def drain(buses: list[LX224Bus]) -> None:
+    """Serve until no bus waits for a reply or has bytes queued (at most two timeouts)."""
+    end = time.monotonic() + 2 * REPLY_TIMEOUT_S
+    while any(b.wake_at < float("inf") for b in buses) and time.monotonic() < end:
+        serve_until(buses, min(end, time.monotonic() + 0.002))
+
+
 def run_driver(device: Device, cycle: str, ticks: int) -> Row:
     """Warm up at the claim made from the prior turnaround, then run ``ticks`` at the
     claim made from the measured one."""
@@ -203,7 +211,7 @@ def run_driver(device: Device, cycle: str, ticks: int) -> Row:
         for bus in buses:
             bus.tick_period = period_for(bus)
         drive(buses, max(b.tick_period for b in buses), max(20, ticks // 4))
-        serve_until(buses, time.monotonic() + 3 * REPLY_TIMEOUT_S)
+        drain(buses)
         period = max(period_for(b) for b in buses)
         for bus in buses:
             bus.tick_period = period
@@ -212,7 +220,7 @@ def run_driver(device: Device, cycle: str, ticks: int) -> Row:
         start = time.monotonic()
         cpu = drive(buses, period, ticks, first=10_000)
         elapsed = time.monotonic() - start
-        serve_until(buses, time.monotonic() + 3 * REPLY_TIMEOUT_S)  # the last replies
+        drain(buses)  # the last replies
         collisions = device.collisions() - collisions
         after = [b.stats for b in buses]
         sent = min(a.batches_sent - b.batches_sent for a, b in zip(after, before, strict=True))
@@ -245,7 +253,7 @@ def run_lockstep(device: Device, cycle: str, cycles: int) -> Row:
     """The pylx16a loop: per servo one write() of its move, then per read the request and
     a blocking read of the reply, checked, before the next; bus after bus."""
     ports = [
-        serial.serial_for_url(b["port"], baudrate=BAUD, timeout=LOCKSTEP_TIMEOUT_S)
+        serial.serial_for_url(b["port"], baudrate=BAUD, timeout=REPLY_TIMEOUT_S)
         for b in device.buses
     ]
     per_bus = len(device.buses[0]["ids"])

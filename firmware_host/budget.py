@@ -3,7 +3,9 @@
 MIT CAN buses are checked with worst-case bit stuffing (``drivers.mit_can.budget``) and a
 description that overbooks one is refused. LX-224HV buses are reported: when the position
 writes of one tick do not fit a tick the driver writes every few ticks instead, so that is
-a warning, not an error.
+a warning, not an error. Their reads are counted at the driver's prior turnaround per read
+(``DEFAULT_REPLY_LATENCY_S``); at run time the driver measures the real one and plans with
+that (``LX224Bus.turnaround``).
 """
 
 from __future__ import annotations
@@ -62,7 +64,8 @@ def bus_budgets(description: RobotDescription) -> list[BusBudget]:
         line = (
             f"{bus.name}: LX-224HV {bus.port} at {bus.baud} baud, {n} servos: writes "
             f"{r.write_s * 1e3:.1f} ms of a {period * 1e3:.1f} ms tick, {r.reads_per_tick} "
-            f"reads per tick, each position read at {r.position_rate_hz:.0f} Hz"
+            f"reads per tick, each position read at {r.position_rate_hz:.0f} Hz (at "
+            f"{DEFAULT_REPLY_LATENCY_S * 1e3:g} ms turnaround per read until measured)"
         )
         warning = None
         if r.reads_per_tick == 0:

@@ -14,12 +14,13 @@ One :class:`LX224Bus` per serial port (DESIGN §2 step 1 and 5, reference §5):
   is dated from the clock read *after* the port accepted the request, so a thread held up
   between planning and writing cannot declare a reply missed that is still to come.
 - A read is only sent if its reply, turnaround included, is expected before the next
-  tick, so only a late or missing reply can delay a write (by at most ``reply_timeout``;
-  ``stats.batches_deferred``). The turnaround is measured per bus (:attr:`turnaround`):
-  each reply's arrival after its bytes left the wire updates a running estimate
-  (``timing.TurnaroundEstimate``), which starts at ``reply_latency``. The first read of a
-  tick is planned with at most ``reply_latency``, so that an estimate inflated by a
-  stall (or a caller that collects once per tick) cannot stop the reads that correct it.
+  tick, so only a late or missing reply can delay a write (by at most the turnaround plus
+  ``reply_timeout``; ``stats.batches_deferred``). The turnaround is measured per bus
+  (:attr:`turnaround`): each reply's arrival after its bytes left the wire updates a
+  running estimate (``timing.TurnaroundEstimate``), which starts at ``reply_latency``.
+  The first read of a tick is planned with at most ``reply_latency``, so that an estimate
+  inflated by a stall (or a caller that collects once per tick) cannot stop the reads
+  that correct it.
 - Reads go round-robin over positions, voltage and temperature at a lower rate
   (``schedule``). A servo that misses a reply is asked again at once, so one that stops
   answering is reported (``responding`` False) within a tick or two of its turn.

@@ -3,9 +3,10 @@
 8N1 framing puts 10 bits on the wire per byte, so one byte lasts ``10 / baud`` seconds
 (86.8 µs at 115200). A MOVE_TIME_WRITE is 10 bytes; a POS_READ request 6 bytes and its
 reply 8. Reads are strictly one round trip at a time, so each costs its bytes plus the
-servo's reply latency and the host's turnaround (``reply_latency``); the tick's write batch
-costs one turnaround too (the host's time from the tick to its first byte). A read is
-scheduled only when its reply is expected to be in before the next tick.
+servo's reply latency and the host's turnaround (``reply_latency``, measured per bus by
+:class:`TurnaroundEstimate`); the tick's write batch costs one turnaround too (the host's
+time from the tick to its first byte). A read is scheduled only when its reply is expected
+to be in before the next tick.
 """
 
 from __future__ import annotations
