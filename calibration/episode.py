@@ -72,8 +72,10 @@ def layout_of(robot: Robot) -> RobotLayout:
     raise ValueError(f"unknown robot {robot!r}; known: hexapod, quadruped")
 
 
-def twin_of(robot: Robot, layout: RobotLayout, terrain: str = "flat", seed: int = 0) -> TwinModel:
-    """The twin of ``layout``: its legs, joint ranges and neutral poses."""
+def twin_of(robot: Robot, layout: RobotLayout, terrain: str = "flat", seed: int = 0,
+            relief: float | None = None) -> TwinModel:
+    """The twin of ``layout``: its legs, joint ranges and neutral poses; ``seed`` and
+    ``relief`` [m] shape rough ground (:func:`sim_stub.twin.model.build_twin`)."""
     index = {j.name: i for i, j in enumerate(layout.joints)}
     legs = []
     for leg in layout.legs:
@@ -90,7 +92,7 @@ def twin_of(robot: Robot, layout: RobotLayout, terrain: str = "flat", seed: int 
         ))
     limits = {i: (j.lower, j.upper) for i, j in enumerate(layout.joints)}
     return build_twin(robot, build_legs(robot, legs), limits, len(layout.joints),
-                      terrain=terrain, seed=seed)
+                      terrain=terrain, seed=seed, relief=relief)
 
 
 def run_episodes(robot: Robot, gait: str, gains: FeedbackGains | None, batch: int,  # noqa: PLR0917

@@ -21,7 +21,7 @@ from drivers.lx224.joints import ServoJoint
 from drivers.mit_can.driver import MitCanDriver
 from drivers.mit_can.models import MotorJoint
 from firmware_host.description.model import BusDescription, JointDescription, RobotDescription
-from firmware_host.hardware import Hardware, JointBus
+from firmware_host.hardware import Hardware, JointBus, PoseSource
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -137,8 +137,10 @@ def _open_can(bus: BusDescription) -> can.BusABC:
         ) from err
 
 
-def open_hardware(description: RobotDescription) -> Hardware:
-    """Open every bus and the IMU of ``description``; close what was opened on failure."""
+def open_hardware(description: RobotDescription, pose_source: PoseSource | None = None
+                  ) -> Hardware:
+    """Open every bus and the IMU of ``description``; close what was opened on failure.
+    ``pose_source``: where the body is in the world, if anything knows (``gaitd sim``)."""
     opened: list[JointBus] = []
     imu: ImuReader | None = None
     try:
@@ -170,7 +172,7 @@ def open_hardware(description: RobotDescription) -> Hardware:
             )
         lx = [bus.driver for bus in opened if isinstance(bus, LxJointBus)]
         serve = (lambda deadline: serve_until(lx, deadline)) if lx else None
-        return Hardware(description, opened, imu, serve)
+        return Hardware(description, opened, imu, serve, pose_source)
     except BaseException:
         for joint_bus in opened:
             joint_bus.close()

@@ -7,11 +7,17 @@ sequences (arming MIT motors, disarming them) happen only in :meth:`Hardware.ope
 :meth:`Hardware.close`, outside the tick.
 
 Joint vectors are in the description's joint order, in joint radians.
+
+An optional :class:`PoseSource` says where the body is in the world. A robot has none
+(its IMU gives attitude only, and gaitd estimates no position); ``gaitd sim`` hands in the
+simulated world's ground truth (``firmware_host.simulation``), which the recording then
+carries as ``/tf`` world → base_link. The pose never reaches the controller.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from types import TracebackType
 from typing import Protocol
 
@@ -23,6 +29,27 @@ from drivers.imu.reader import ImuReader
 from firmware_host.description.model import RobotDescription
 
 FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Pose:
+    """The trunk in the world frame: position x, y, z [m] (z up) and Z-Y-X attitude roll,
+    pitch, yaw [rad] (pitch > 0 nose down, as the IMU reports it)."""
+
+    x: float
+    y: float
+    z: float
+    roll: float
+    pitch: float
+    yaw: float
+
+
+class PoseSource(Protocol):
+    """Where the body is, from outside the robot (a simulation's ground truth)."""
+
+    def read(self) -> Pose | None:
+        """The newest pose, without blocking; None if none has arrived yet."""
+        ...
 
 
 class JointBus(Protocol):
@@ -53,11 +80,15 @@ class Hardware:
         buses: Sequence[JointBus],
         imu: ImuReader | None,
         serve: Callable[[float], None] | None = None,
+        pose_source: PoseSource | None = None,
     ) -> None:
         """``serve(deadline_s)`` answers the buses until the tick deadline (half-duplex
-        read round trips, see ``drivers.lx224.bus.serve_until``); None if nothing needs it."""
+        read round trips, see ``drivers.lx224.bus.serve_until``); None if nothing needs it.
+        ``pose_source``: see the module docstring; its owner closes it."""
         self.description = description
         self._serve = serve
+        self._pose_source = pose_source
+        self._pose: Pose | None = None
         self.buses = tuple(buses)
         self.imu = imu
         self.n_joints = len(description.joints)
@@ -84,6 +115,8 @@ class Hardware:
             reading = self.imu.attitude
             if reading is not None and not self.imu.is_stale(now):
                 self._attitude = Attitude(roll=reading.roll, pitch=reading.pitch, yaw=reading.yaw)
+        if self._pose_source is not None:
+            self._pose = self._pose_source.read()
 
     def write(self, position: FloatArray, velocity: FloatArray, now: float) -> None:
         """DESIGN §2 step 5: one batch of commands per bus."""
@@ -134,6 +167,11 @@ class Hardware:
         """Body attitude for the feedback as of the last :meth:`collect`, or ``None`` when
         there was no fresh IMU reading."""
         return self._attitude
+
+    def pose(self) -> Pose | None:
+        """The body's pose in the world as of the last :meth:`collect`; None without a
+        pose source (a robot) or before its first pose."""
+        return self._pose
 
     # ---------------------------------------------------------------- life cycle
     def close(self) -> None:

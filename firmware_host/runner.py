@@ -18,6 +18,7 @@ from firmware_host.app import build_locomotion, layout_of
 from firmware_host.budget import bus_budgets
 from firmware_host.buses import open_hardware
 from firmware_host.description.model import RobotDescription
+from firmware_host.hardware import PoseSource
 from firmware_host.link.commands import CommandSpec
 from firmware_host.link.config import LinkConfig, LinkOverrides
 from firmware_host.link.robot import RobotLink
@@ -74,8 +75,10 @@ def run_service(
     links: ServiceLinks,
     duration: float | None = None,
     script: Callable[[Service], None] | None = None,
+    pose_source: PoseSource | None = None,
 ) -> RunSummary:
     """Open the hardware of ``description`` and run the service on it until it stops.
+    ``pose_source``: the body's pose in the world for the recording (``gaitd sim``).
 
     Raises :class:`~firmware_host.description.reader.ConfigError` for a CAN bus the
     description overbooks, and the drivers' :class:`~drivers.errors.DeviceError` if the
@@ -83,7 +86,7 @@ def run_service(
     """
     bus_budgets(description)
     locomotion = build_locomotion(description)
-    with open_hardware(description) as hardware:
+    with open_hardware(description, pose_source) as hardware:
         rt = description.realtime
         report = apply_realtime(rt.priority, rt.lock_memory, rt.freeze_gc)
         if report.warning:
@@ -92,11 +95,17 @@ def run_service(
         return service.run(duration=duration, script=script)
 
 
-def print_summary(summary: RunSummary, stream: TextIO = sys.stdout) -> None:
+def print_summary(
+    summary: RunSummary, stream: TextIO = sys.stdout, travel: tuple[float, bool] | None = None
+) -> None:
+    """One line; ``travel`` (distance [m], fell) adds what a simulated world knows."""
     faults = "; ".join(summary.faults) if summary.faults else "none"
+    walked = "" if travel is None else (
+        f"  distance {travel[0]:.2f} m  fell {'yes' if travel[1] else 'no'}"
+    )
     print(
         f"ticks {summary.ticks}  overruns {summary.overruns}  "
         f"lateness p99 {summary.lateness_p99_us:.0f} µs (max {summary.lateness_max_us:.0f} µs)"
-        f"  final mode {summary.final_mode}  faults: {faults}",
+        f"  final mode {summary.final_mode}  faults: {faults}{walked}",
         file=stream,
     )

@@ -127,6 +127,7 @@ class ServiceLinks:
             link.status(service.state(), now)
         if self.recorder is not None:
             stepped = service.tick_command
+            pose = service.hardware.pose()
             self.recorder.tick(
                 service.tick,
                 service.t,
@@ -150,6 +151,9 @@ class ServiceLinks:
                     "stepped": stepped is not None,
                     "walking": stepped is not None and stepped.walking,
                 },
+                pose=None
+                if pose is None
+                else (pose.x, pose.y, pose.z, pose.roll, pose.pitch, pose.yaw),
             )
 
     def record_command(

@@ -5,17 +5,26 @@
 its devices are (pty paths, a socketcand port on 127.0.0.1), and rewrites the description's
 buses and IMU to point there. The service then opens them with the same drivers it uses on
 the robot.
+
+The world also knows what no device tells: where the body really is. It sends that on a
+side channel (:mod:`sim_stub.pose`), which :attr:`SimulatedRobot.ground_truth` reads as
+the hardware's optional pose source (``firmware_host.hardware.PoseSource``): the recording
+carries it as ``/tf`` world → base_link, and the summary adds the distance walked and
+whether the body fell. ``gaitd run`` has no such source: its ``/tf`` is attitude only.
 """
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 from dataclasses import replace
 from types import TracebackType
 from typing import Any, Literal
 
 from firmware_host.description.model import BusDescription, RobotDescription
+from firmware_host.hardware import Pose
 from sim_stub.geometry import LegJoints
+from sim_stub.pose import PoseReceiver, pose_channel
 from sim_stub.world import SimBus, SimJoint, WorldSpec, serve_world
 
 PlantKind = Literal["kinematic", "mujoco"]  # the body: kinematic, or the MuJoCo twin
@@ -82,6 +91,41 @@ def world_spec(
     )
 
 
+class GroundTruth:
+    """The simulated world's true trunk pose: a :class:`~firmware_host.hardware.PoseSource`.
+
+    :meth:`read` drains the side channel without blocking. :attr:`distance` is how far the
+    trunk got, in a straight line over the ground (x, y), from the first pose the world
+    sent (at power-up) to the newest one read; :attr:`fell` is the world's verdict, latched
+    (the twin: trunk tilted more than 60° from upright or its origin below 45 % of the
+    stand height above the ground, ``sim_stub.twin.model.fallen``; the kinematic body
+    cannot fall).
+    """
+
+    def __init__(self, receiver: PoseReceiver) -> None:
+        self._receiver = receiver
+
+    def read(self) -> Pose | None:
+        p = self._receiver.latest()
+        return None if p is None else Pose(p.x, p.y, p.z, p.roll, p.pitch, p.yaw)
+
+    @property
+    def distance(self) -> float:
+        """[m], 0 before two poses have arrived."""
+        first, last = self._receiver.first, self._receiver.latest()
+        if first is None or last is None:
+            return 0.0
+        return math.hypot(last.x - first.x, last.y - first.y)
+
+    @property
+    def fell(self) -> bool:
+        last = self._receiver.latest()
+        return last is not None and last.fell
+
+    def close(self) -> None:
+        self._receiver.close()
+
+
 class SimulatedRobot:
     """A running simulated robot in a child process; a context manager."""
 
@@ -90,14 +134,19 @@ class SimulatedRobot:
     ) -> None:
         context = multiprocessing.get_context("spawn")
         self._conn, child = context.Pipe()
+        world_end, reader_end = pose_channel()
+        self.ground_truth = GroundTruth(PoseReceiver(reader_end))
         self._process = context.Process(
             target=serve_world,
-            args=(world_spec(description, terrain, plant), child),
+            args=(world_spec(description, terrain, plant), child, world_end),
             name="gaitd-sim-world",
             daemon=True,
         )
-        self._process.start()
-        child.close()
+        try:
+            self._process.start()
+        finally:
+            child.close()
+            world_end.close()
         if not self._conn.poll(_START_TIMEOUT_S):
             self.close()
             raise SimulationError("the simulated robot did not start in time")
@@ -122,7 +171,8 @@ class SimulatedRobot:
         return replace(description, buses=tuple(buses), imu=imu)
 
     def request(self, op: str, **kwargs: Any) -> Any:
-        """Ask the world process: ``positions``, ``body``, ``history``, ``inject``."""
+        """Ask the world process: ``positions``, ``body``, ``history``, ``inject``,
+        ``push``."""
         self._conn.send((op, kwargs))
         if not self._conn.poll(_REQUEST_TIMEOUT_S):
             raise SimulationError(f"the simulated robot did not answer {op!r}")
@@ -143,6 +193,7 @@ class SimulatedRobot:
                 self._process.kill()
                 self._process.join()
         self._conn.close()
+        self.ground_truth.close()
 
     def __enter__(self) -> SimulatedRobot:
         return self

@@ -52,6 +52,11 @@ class Plant(Protocol):
     @property
     def state(self) -> BodyState: ...
 
+    @property
+    def fell(self) -> bool:
+        """True once the body has fallen (latched); the rule is the plant's own."""
+        ...
+
 
 @dataclass(frozen=True)
 class LegGeometry:
@@ -140,6 +145,11 @@ class KinematicPlant:
             self._speed,
             self._support,
         )
+
+    @property
+    def fell(self) -> bool:
+        """Always False: the body rests on its lowest feet by construction, it cannot fall."""
+        return False
 
     def step(self, dt: float, joint_positions: FloatArray) -> BodyState:
         feet = np.array([foot_position(leg, joint_positions) for leg in self._legs])

@@ -5,16 +5,20 @@ in-process ``virtual`` CAN channels served to other processes by a socketcand se
 127.0.0.1, and an IMU on a pty; a plant thread reads where the joints are, moves the body
 (``plant`` "kinematic": :class:`~sim_stub.plant.KinematicPlant`; "mujoco": the physics
 twin, :class:`~sim_stub.twin.plant.TwinPlant`, whose actuators take the joint positions as
-targets) and feeds its attitude to the IMU.
+targets) and feeds its attitude to the IMU. Given a socket, the plant thread also sends
+the trunk's true pose after every step on that side channel (:mod:`sim_stub.pose`): the
+ground truth a recording may carry, which no simulated device reveals.
 
 :func:`serve_world` runs a world in a separate process (``gaitd sim`` does this, so the
 simulators never compete with the control loop for the GIL) and answers requests on a
-pipe: endpoints, joint positions, body state, a history of both, and fault injection.
+pipe: endpoints, joint positions, body state, a history of both, fault injection, and a
+push on the trunk.
 """
 
 from __future__ import annotations
 
 import itertools
+import socket
 import sys
 import threading
 import time
@@ -34,6 +38,7 @@ from sim_stub.imu import SimImu
 from sim_stub.lx224_bus import SimServoBus
 from sim_stub.mit_motor import SimMitMotors, SimMotorSpec
 from sim_stub.plant import BodyState, KinematicPlant, Plant
+from sim_stub.pose import PosePublisher
 from sim_stub.socketcand import HOST, SocketcandServer
 from sim_stub.terrain import terrain_named
 from sim_stub.twin.model import build_twin
@@ -84,7 +89,8 @@ class WorldSpec:
 class SimWorld:
     """Devices, transports and the plant of one simulated robot (see module docstring)."""
 
-    def __init__(self, spec: WorldSpec) -> None:
+    def __init__(self, spec: WorldSpec, pose_out: socket.socket | None = None) -> None:
+        """``pose_out``: the world end of a :func:`sim_stub.pose.pose_channel`, or None."""
         self.spec = spec
         n = spec.n_joints or sum(len(b.joints) for b in spec.buses)
         self._n = n
@@ -93,6 +99,7 @@ class SimWorld:
         self._server: SocketcandServer | None = None
         self._imu: SimImu | None = None
         self._plant = _plant(spec, n)
+        self._poses = PosePublisher(pose_out) if pose_out is not None else None
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -169,6 +176,8 @@ class SimWorld:
             vbus.shutdown()
         for sim in self._lx.values():
             sim.close()
+        if self._poses is not None:
+            self._poses.close()
         self._lx.clear()
         self._mit.clear()
 
@@ -231,7 +240,17 @@ class SimWorld:
                 body = self._plant.step(now - last, q)
                 if step % self.spec.history_every == 0:
                     self.history.append((now, tuple(float(v) for v in q), body))
+            if self._poses is not None:
+                self._poses.publish(now, body, self._plant.fell)
             last = now
+
+    def push(self, velocity: tuple[float, float, float]) -> None:
+        """Push the body: add ``velocity`` (vx, vy, vz) [m/s, world frame] to its trunk
+        (:meth:`sim_stub.twin.plant.TwinPlant.push`); only the physics body can be pushed."""
+        if not isinstance(self._plant, TwinPlant):
+            raise ValueError("only the physics body (plant 'mujoco') can be pushed")
+        with self._lock:
+            self._plant.push(velocity)
 
     # ----------------------------------------------------------------- faults
     def inject(self, bus: str, fault: str, **kwargs: Any) -> None:
@@ -263,8 +282,10 @@ def _plant(spec: WorldSpec, n_joints: int) -> Plant:
     return TwinPlant(build_twin(spec.kind, legs, limits, n_joints, terrain=spec.terrain))
 
 
-def serve_world(spec: WorldSpec, conn: Connection) -> None:
-    """Process entry point: run a world and answer ``(op, kwargs)`` requests until ``stop``.
+def serve_world(spec: WorldSpec, conn: Connection, pose_out: socket.socket | None = None
+                ) -> None:
+    """Process entry point: run a world and answer ``(op, kwargs)`` requests until ``stop``;
+    send its true pose on ``pose_out`` (see :class:`SimWorld`) if given.
 
     Replies are ``("ok", value)`` or ``("error", message)``.
     """
@@ -272,7 +293,7 @@ def serve_world(spec: WorldSpec, conn: Connection) -> None:
     # 5 ms so that no simulated bus goes quiet for longer than a real one would.
     sys.setswitchinterval(0.0005)
     try:
-        world = SimWorld(spec)
+        world = SimWorld(spec, pose_out)
     except Exception as err:
         conn.send(("error", f"{type(err).__name__}: {err}"))
         return
@@ -283,6 +304,7 @@ def serve_world(spec: WorldSpec, conn: Connection) -> None:
         "limp": world.limp,
         "history": lambda: list(world.history),
         "inject": world.inject,
+        "push": world.push,
     }
     try:
         world.start()

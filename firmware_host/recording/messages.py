@@ -65,14 +65,17 @@ def tick_message(sample: TickSample, layout: RecordLayout, mode: str, gait: str,
     }
 
 
-def frame_transform(ns: int, attitude: tuple[float, float, float]) -> Message:
-    """``/tf`` (``foxglove.FrameTransform``): ``base_link`` turned by the attitude in
-    ``world``, no translation (gaitd does not estimate the body position)."""
+def frame_transform(ns: int, attitude: tuple[float, float, float],
+                    position: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> Message:
+    """``/tf`` (``foxglove.FrameTransform``): ``base_link`` in ``world``, turned by
+    ``attitude`` (roll, pitch, yaw [rad]) and moved by ``position`` (x, y, z [m]). On a
+    robot the attitude is the IMU's and the position zero: gaitd estimates no position."""
+    x, y, z = position
     return {
         "timestamp": timestamp(ns),
         "parent_frame_id": "world",
         "child_frame_id": "base_link",
-        "translation": {"x": 0.0, "y": 0.0, "z": 0.0},
+        "translation": {"x": x, "y": y, "z": z},
         "rotation": quaternion(*attitude),
     }
 

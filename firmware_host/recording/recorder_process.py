@@ -37,7 +37,7 @@ from firmware_host.recording.messages import (
     log_time_ns,
     tick_message,
 )
-from firmware_host.recording.records import FRAME, LOG_LEVELS, Kind, TickCodec
+from firmware_host.recording.records import FRAME, LOG_LEVELS, Kind, TickCodec, TickSample
 from firmware_host.recording.sink import McapSink, SinkConfig
 
 _NAME = "gaitd.recorder"
@@ -45,7 +45,9 @@ _READ_SIZE = 1 << 16
 POLL_INTERVAL_S = 0.01
 TF_PERIOD_NS = 20_000_000
 """``/tf`` is written at most every 20 ms (50 Hz, plenty for Foxglove's 3D view; half the
-recorder's work at 500 Hz). ``/tick`` keeps the attitude of every tick, exact."""
+recorder's work at 500 Hz). ``/tick`` keeps the attitude of every tick, exact. ``/tf``
+carries the tick's pose when it has one (``gaitd sim``: the world's ground truth),
+otherwise the attitude with zero translation (a robot has no pose source)."""
 
 
 class FrameWriter:
@@ -80,8 +82,9 @@ class FrameWriter:
                 self.dropped_seen = sample.dropped
             self.sink.write("/tick", ns, tick_message(sample, self.config.layout, self.mode,
                                                       self.gait, self.command))
-            if sample.attitude is not None and ns >= self.next_tf_ns:
-                self.sink.write("/tf", ns, frame_transform(ns, sample.attitude))
+            placed = sample.pose is not None or sample.attitude is not None
+            if placed and ns >= self.next_tf_ns:
+                self.sink.write("/tf", ns, _transform(ns, sample))
                 self.next_tf_ns = ns + TF_PERIOD_NS
             self.ticks += 1
             self.recorded += 1
@@ -108,6 +111,16 @@ class FrameWriter:
         else:
             raise ValueError(f"corrupt record stream: unknown frame kind {kind}")
         self.recorded += 1
+
+
+def _transform(ns: int, sample: TickSample) -> dict[str, Any]:
+    """``/tf``: the body's pose in the world if the tick has one (a simulation's ground
+    truth), else its attitude alone (a robot)."""
+    if sample.pose is not None:
+        x, y, z, roll, pitch, yaw = sample.pose
+        return frame_transform(ns, (roll, pitch, yaw), (x, y, z))
+    assert sample.attitude is not None
+    return frame_transform(ns, sample.attitude)
 
 
 class _Termination:

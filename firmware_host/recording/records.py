@@ -10,7 +10,9 @@ messages are JSON frames. The recorder process turns all of it into MCAP JSON me
 Tick payload, little endian, no padding (J joints, L legs)::
 
     Q tick   d t [s]   d dt [s]   d lateness [µs]   Q records dropped so far
-    B flags (1 = attitude present, 2 = attitude stale)   d roll  d pitch  d yaw [rad]
+    B flags (1 = attitude present, 2 = attitude stale, 4 = pose present)
+    d roll  d pitch  d yaw [rad]
+    d x  d y  d z [m]  d roll  d pitch  d yaw [rad]   the body's pose in the world (NaN: none)
     J·d target [rad]   J·d measured [rad, NaN = not measured]
     L·d phase [rad]    L·d amplitude   L·d offset   L·d feed [rad]   L·? support
 """
@@ -33,9 +35,11 @@ FRAME = struct.Struct("<IB")
 
 _F8 = np.dtype("<f8")
 _BOOL = np.dtype(np.bool_)
-_TICK_SCALARS = "QdddQBddd"
+_TICK_SCALARS = "QdddQBddddddddd"
 _ATTITUDE = 1
 _STALE = 2
+_POSE = 4
+_NO_POSE = (math.nan,) * 6
 
 LOG_LEVELS: dict[str, int] = {"unknown": 0, "debug": 1, "info": 2, "warning": 3, "error": 4,
                               "fatal": 5}
@@ -88,6 +92,7 @@ class TickSample:
     dropped: int
     attitude: tuple[float, float, float] | None
     stale: bool
+    pose: tuple[float, float, float, float, float, float] | None  # x, y, z [m], r, p, y [rad]
     target: list[float]
     measured: list[float]
     phase: list[float]
@@ -131,9 +136,11 @@ class TickCodec:
         offset: npt.ArrayLike,
         feed: npt.ArrayLike,
         support: npt.ArrayLike,
+        pose: tuple[float, float, float, float, float, float] | None = None,
     ) -> bytes:
         """One tick frame. Arrays may carry a batch axis of 1 (``(1, J)``); any other size
-        than J (joints) or L (legs) values raises :class:`ValueError`."""
+        than J (joints) or L (legs) values raises :class:`ValueError`. ``pose`` is the
+        body in the world (x, y, z [m], roll, pitch, yaw [rad]) when something knows it."""
         if attitude is None:
             flags, roll, pitch, yaw = (_STALE if stale else 0), math.nan, math.nan, math.nan
         elif len(attitude) == 3:
@@ -141,12 +148,18 @@ class TickCodec:
             roll, pitch, yaw = attitude
         else:
             raise ValueError(f"attitude must be (roll, pitch, yaw) or None, got {attitude!r}")
+        if pose is None:
+            pose = _NO_POSE
+        elif len(pose) == 6:
+            flags |= _POSE
+        else:
+            raise ValueError(f"pose must be (x, y, z, roll, pitch, yaw) or None, got {pose!r}")
         try:
             head = self._head.pack(self.payload_size, Kind.TICK, tick, t, dt, lateness_us,
-                                   dropped, flags, roll, pitch, yaw)
+                                   dropped, flags, roll, pitch, yaw, *pose)
         except struct.error as err:
-            raise ValueError(f"tick record: tick must be an int >= 0, and t, dt, lateness_us "
-                             f"and the attitude must be numbers ({err})") from err
+            raise ValueError(f"tick record: tick must be an int >= 0, and t, dt, lateness_us, "
+                             f"the attitude and the pose must be numbers ({err})") from err
         asarray = np.asarray
         frame = b"".join((
             head,
@@ -171,11 +184,11 @@ class TickCodec:
         """Decode a tick payload (the frame without its 5-byte header)."""
         values = self._body.unpack(payload)
         c = self._cuts
-        tick, t, dt, lateness, dropped, flags, roll, pitch, yaw = values[: c[0]]
+        tick, t, dt, lateness, dropped, flags, roll, pitch, yaw = values[:9]
         return TickSample(
             tick=tick, t=t, dt=dt, lateness_us=lateness, dropped=dropped,
             attitude=(roll, pitch, yaw) if flags & _ATTITUDE else None,
-            stale=bool(flags & _STALE),
+            stale=bool(flags & _STALE), pose=values[9:15] if flags & _POSE else None,
             target=list(values[c[0]:c[1]]), measured=list(values[c[1]:c[2]]),
             phase=list(values[c[2]:c[3]]), amplitude=list(values[c[3]:c[4]]),
             offset=list(values[c[4]:c[5]]), feed=list(values[c[5]:c[6]]),

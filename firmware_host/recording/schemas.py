@@ -68,7 +68,8 @@ _QUATERNION: Schema = {
 
 FRAME_TRANSFORM: Schema = {
     "title": "foxglove.FrameTransform",
-    "description": "Body attitude: base_link in world (rotation only)",
+    "description": "base_link in world: the simulated world's true pose in gaitd sim; "
+                   "on a robot (no pose source) the IMU attitude and zero translation",
     "type": "object",
     "properties": {
         "timestamp": _TIME,

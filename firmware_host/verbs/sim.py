@@ -37,8 +37,11 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
             "MuJoCo twin: the servo positions drive its actuators and the IMU reads its "
             "trunk). It stands up, walks in "
             "the chosen gait and, after --duration seconds (or Ctrl-C / SIGTERM), stops, "
-            "rests, unloads and prints a summary. While it runs, 'gaitd cmd' and "
-            "'gaitd watch' reach it on tcp/127.0.0.1:7447."
+            "rests, unloads and prints a summary, with the distance the body made over the "
+            "ground (a straight line from where it started) and whether it fell (physics: "
+            "trunk tilted past 60 degrees or below 45%% of its stand height; the kinematic "
+            "body cannot fall). A recording's /tf carries the simulated body's true pose. "
+            "While it runs, 'gaitd cmd' and 'gaitd watch' reach it on tcp/127.0.0.1:7447."
         ),
     )
     parser.add_argument(
@@ -119,18 +122,24 @@ def run(args: argparse.Namespace) -> int:
     try:
         plant: PlantKind = "mujoco" if args.physics else "kinematic"
         with SimulatedRobot(description, terrain=args.terrain, plant=plant) as robot:
+            truth = robot.ground_truth
             print(
                 f"gaitd sim: {description.robot_id} at {description.rate_hz:g} Hz, "
                 f"gait {gait}, {args.duration:g} s on {args.terrain} ground, {plant} body",
                 file=sys.stderr,
             )
             summary = run_service(
-                robot.description, links, duration=args.duration, script=walk_when_standing(gait)
+                robot.description,
+                links,
+                duration=args.duration,
+                script=walk_when_standing(gait),
+                pose_source=truth,
             )
+            travel = (truth.distance, truth.fell)
     except (SimulationError, DeviceError) as err:
         print(f"gaitd sim: {err}", file=sys.stderr)
         return 1
     finally:
         links.close()
-    print_summary(summary)
+    print_summary(summary, travel=travel)
     return 0 if not summary.faults else 1

@@ -79,6 +79,16 @@ class TwinBatch:
         self._sims.step(nstep=nstep)
         self._fell |= fallen(self.twin, self._qpos)
 
+    def push(self, velocity: FloatArray) -> None:
+        """Push every row: add ``velocity`` (batch, 3) [m/s, world frame] to its trunk's
+        linear velocity at once. The legs move with the trunk, so the whole robot gains
+        that velocity: an impulse of the robot's total mass times ``velocity``."""
+        velocity = np.asarray(velocity, dtype=float)
+        if velocity.shape != (self.batch, 3) or not np.all(np.isfinite(velocity)):
+            raise ValueError(f"a push is a finite velocity change of shape ({self.batch}, 3) "
+                             f"[m/s], got {velocity.shape}")
+        self._qvel[:, :3] += velocity
+
     @property
     def time(self) -> float:
         """Simulated time of the rows [s] (they run in lock-step)."""

@@ -88,12 +88,13 @@ class TwinModel:
 
 def build_twin(kind: Kind, legs: tuple[LegGeometry, ...],
                limits: Mapping[int, tuple[float, float]], n_joints: int, *,
-               terrain: str = "flat", seed: int = 0) -> TwinModel:
+               terrain: str = "flat", seed: int = 0, relief: float | None = None) -> TwinModel:
     """Compile the twin of ``kind`` with ``legs`` on ``terrain`` (flat, slope, rough).
 
     ``limits`` maps each driven joint's index in the joint vector to its (lower, upper)
     range [rad]; ``n_joints`` is the joint vector's length; ``seed`` draws the rough
-    ground (it changes nothing else).
+    ground and ``relief`` [m] sets its lowest-to-highest span (default
+    ``ROUGH_RELIEF[kind]``); neither changes anything else.
     """
     if kind not in ("hexapod", "quadruped"):
         raise ValueError(f"unknown robot kind {kind!r}; known: hexapod, quadruped")
@@ -104,7 +105,7 @@ def build_twin(kind: Kind, legs: tuple[LegGeometry, ...],
     if missing or len(set(driven)) != len(driven) or max(driven) >= n_joints:
         raise ValueError(f"driven joints {driven} need distinct indices below {n_joints} "
                          f"and limits; missing limits for {missing}")
-    ground = make_ground(terrain, seed, ROUGH_RELIEF[kind])
+    ground = make_ground(terrain, seed, ROUGH_RELIEF[kind] if relief is None else relief)
     root = ET.Element("mujoco", model=f"gaitd-{kind}")
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
     ET.SubElement(root, "option", timestep=f"{TIMESTEP}", integrator="implicitfast")

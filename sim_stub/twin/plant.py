@@ -94,6 +94,14 @@ class TwinPlant:
         self._state = self._read()
         return self._state
 
+    def push(self, velocity: tuple[float, float, float]) -> None:
+        """Add ``velocity`` [m/s, world frame] to the trunk at once (see
+        :meth:`sim_stub.twin.batch.TwinBatch.push`); takes effect from the next step."""
+        v = np.asarray(velocity, dtype=float)
+        if v.shape != (3,) or not np.all(np.isfinite(v)):
+            raise ValueError(f"a push is a finite (vx, vy, vz) [m/s], got {velocity!r}")
+        self._data.qvel[:3] += v
+
     def _read(self) -> BodyState:
         d = self._data
         quat = d.qpos[3:7]
