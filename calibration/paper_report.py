@@ -14,6 +14,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from matplotlib.figure import Figure
+
 from calibration import paper, paper_figures
 from calibration.paper import CONTROLLERS, PAPER_FOOTFALLS, SIX_GAITS, Attitude
 
@@ -58,10 +60,15 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     return "\n".join(lines)
 
 
+def _save(fig: Figure, path: Path) -> str:
+    """Write a figure; its file name, as the report links it."""
+    return paper_figures.save(fig, path).name
+
+
 def _gaits(d: Durations, out: Path, notes: list[str]) -> tuple[str, list[str]]:
     runs = paper.gait_runs(d.gaits)
-    figures = [paper_figures.gait_diagrams(runs, [g for r, g in SIX_GAITS if r == robot],
-                                           out / name).name
+    figures = [_save(paper_figures.gait_diagrams(runs, [g for r, g in SIX_GAITS if r == robot]),
+                     out / name)
                for robot, name in (("quadruped", "fig12_quadruped_gaits.png"),
                                    ("hexapod", "fig15_hexapod_gaits.png"))]
     rows, wrong = [], []
@@ -91,9 +98,9 @@ def _gaits(d: Durations, out: Path, notes: list[str]) -> tuple[str, list[str]]:
 def _transition(d: Durations, out: Path, notes: list[str]) -> tuple[str, list[str]]:
     results = {label: paper.transition_run(d.transition, feedback)
                for label, feedback in (("GD-CPG", False), ("RG-CPG", True))}
-    figure = paper_figures.transition({k: r for k, (r, _) in results.items()},
-                                      [s.at for s in next(iter(results.values()))[1]],
-                                      out / "fig13_transition.png").name
+    figure = _save(paper_figures.transition({k: r for k, (r, _) in results.items()},
+                                            [s.at for s in next(iter(results.values()))[1]]),
+                   out / "fig13_transition.png")
     paper_pitch = {"trot": "0.08", "gallop": "0.43"}
     rows = []
     for label, (run, switches) in results.items():
@@ -119,8 +126,8 @@ def _transition(d: Durations, out: Path, notes: list[str]) -> tuple[str, list[st
 
 def _slope(d: Durations, out: Path, notes: list[str]) -> tuple[str, list[str]]:
     results = paper.slope_runs(d.slope)
-    figure = paper_figures.slope({g: r for g, (r, _) in results.items()},
-                                 out / "fig19_slope.png").name
+    figure = _save(paper_figures.slope({g: r for g, (r, _) in results.items()}),
+                   out / "fig19_slope.png")
     rows = []
     for gait, (_, crossings) in results.items():
         for c in crossings:
@@ -146,12 +153,11 @@ def _slope(d: Durations, out: Path, notes: list[str]) -> tuple[str, list[str]]:
 def _comparison(d: Durations, out: Path, notes: list[str]) -> tuple[str, list[str]]:
     results = paper.comparison_runs(d.compare, d.settle)
     runs = {g: r for g, (r, _) in results.items()}
-    figures = [paper_figures.attitude(runs, out / "fig20_21_pitch_roll.png").name,
-               paper_figures.yaw(runs, out / "fig22_yaw.png").name,
-               paper_figures.speed(runs, out / "fig23_speed.png").name,
-               paper_figures.fitness_bars({g: [a[c].fitness for c in CONTROLLERS]
-                                           for g, (_, a) in results.items()},
-                                          out / "fig24_fitness.png").name]
+    scores = {g: [a[c].fitness for c in CONTROLLERS] for g, (_, a) in results.items()}
+    figures = [_save(paper_figures.attitude(runs), out / "fig20_21_pitch_roll.png"),
+               _save(paper_figures.yaw(runs), out / "fig22_yaw.png"),
+               _save(paper_figures.speed(runs), out / "fig23_speed.png"),
+               _save(paper_figures.fitness_bars(scores), out / "fig24_fitness.png")]
     rows = []
     for gait, (_, att) in results.items():
         for name in CONTROLLERS:

@@ -3,8 +3,9 @@
 Top: the gait diagram, one row per leg, as the paper draws its motion-state diagrams
 (Fig. 12 quadruped, Fig. 15 hexapod): a thick coloured bar while the leg supports, a
 thin black dashed line while it swings. Middle: joint targets over time, one panel per
-joint role (thigh, knee, ...), one colour per leg (measured positions dotted where the
-file has them). Bottom: body attitude (roll, pitch, yaw).
+joint role (thigh, knee, ...), one colour per leg, the colours ``gaitd bench paper``
+draws them in (:mod:`calibration.figure_style`; measured positions dotted where the file
+has them). Bottom: body attitude (roll, pitch, yaw).
 
 Drawn with matplotlib's Agg canvas directly (no pyplot, no global backend switch).
 """
@@ -21,6 +22,7 @@ import numpy.typing as npt
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from calibration.figure_style import leg_colours
 from firmware_host.recording.reader import Recording, TickTable
 
 MAX_POINTS = 20_000
@@ -92,7 +94,7 @@ def plot_recording(recording: Recording, output: str | Path, *, start: float | N
     legs = recording.layout.leg_names
     t = ticks.t[rows]
     thin = rows[:: max(1, len(rows) // MAX_POINTS)]
-    colours = [f"C{i % 10}" for i in range(len(legs))]
+    colours = leg_colours(legs)
 
     fig = Figure(figsize=(12, 3 + 2.2 * (len(groups) + 1)), layout="constrained")
     FigureCanvasAgg(fig)
