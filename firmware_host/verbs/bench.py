@@ -1,4 +1,5 @@
-"""``gaitd bench paper``: the paper's simulation experiments in the twin, as a report."""
+"""``gaitd bench``: experiments in the twin. ``paper``: the paper's simulations, as a
+report; ``push``: beyond the paper, RG-CPG on rough ground pushed sideways."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import sys
 from pathlib import Path
 
 from calibration.paper_report import write_report
+from calibration.push_rough import FULL, GAITS, QUICK, push_gait, push_table
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -35,6 +37,25 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     paper.add_argument("--out", type=Path, default=Path("paper-report"), metavar="DIR",
                        help="directory for report.md and the figures (default ./paper-report)")
     paper.set_defaults(func=run)
+    push = tasks.add_parser(
+        "push",
+        help="beyond the paper: RG-CPG on rough ground, pushed sideways harder and harder",
+        description=(
+            "Walk the quadruped with RG-CPG (Table IV gains) in each gait - walk, trot, "
+            "gallop - over random rough ground (4 cm lowest to highest, +-2 cm) in the "
+            "MuJoCo twin and, after a warm-up, push its trunk to the left: its velocity "
+            "across its heading grows by dv at once, an impulse of the robot's mass (50 kg) "
+            "times dv. Pushes of 0.1 to 1.2 m/s run side by side, with an unpushed row for "
+            "the rough ground alone; a push is survived if the robot has not fallen "
+            "(trunk tilted past 60 degrees or below 45%% of its stand height) 4 s later. "
+            "Prints a table: per gait the pushes survived and the largest push survived "
+            "together with every smaller one. --quick tries 0.25, 0.5 and 1 m/s on short "
+            "runs (CI)."
+        ),
+    )
+    push.add_argument("--quick", action="store_true",
+                      help="three pushes on short runs: seconds, numbers indicative")
+    push.set_defaults(func=run_push)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -46,4 +67,10 @@ def run(args: argparse.Namespace) -> int:
         return 1
     print(tables)
     print(f"\n{report}")
+    return 0
+
+
+def run_push(args: argparse.Namespace) -> int:
+    trial = QUICK if args.quick else FULL
+    print(push_table([push_gait(gait, trial) for gait in GAITS], trial))
     return 0
