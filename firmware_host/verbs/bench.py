@@ -47,7 +47,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
             "across its heading grows by dv at once, an impulse of the robot's mass (50 kg) "
             "times dv. Pushes of 0.1 to 1.2 m/s run side by side, with an unpushed row for "
             "the rough ground alone; a push is survived if the robot has not fallen "
-            "(trunk tilted past 60 degrees or below 45%% of its stand height) 4 s later. "
+            "(trunk tilted past 60 degrees or below 45% of its stand height) 4 s later. "
             "Prints a table: per gait the pushes survived and the largest push survived "
             "together with every smaller one. --quick tries 0.25, 0.5 and 1 m/s on short "
             "runs (CI)."

@@ -39,7 +39,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
             "the chosen gait and, after --duration seconds (or Ctrl-C / SIGTERM), stops, "
             "rests, unloads and prints a summary, with the distance the body made over the "
             "ground (a straight line from where it started) and whether it fell (physics: "
-            "trunk tilted past 60 degrees or below 45%% of its stand height; the kinematic "
+            "trunk tilted past 60 degrees or below 45% of its stand height; the kinematic "
             "body cannot fall). A recording's /tf carries the simulated body's true pose. "
             "While it runs, 'gaitd cmd' and 'gaitd watch' reach it on tcp/127.0.0.1:7447."
         ),
