@@ -22,7 +22,7 @@ from drivers.lx224.joints import ServoJoint
 from drivers.mit_can.driver import MitCanDriver
 from drivers.mit_can.models import MotorJoint
 from firmware_host.description.model import BusDescription, JointDescription, RobotDescription
-from firmware_host.hardware import Hardware, JointBus
+from firmware_host.hardware import Hardware, JointBus, PoseSource
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -156,9 +156,11 @@ def _open_can(bus: BusDescription) -> can.BusABC:
         ) from err
 
 
-def open_hardware(description: RobotDescription) -> Hardware:
+def open_hardware(description: RobotDescription, pose_source: PoseSource | None = None
+                  ) -> Hardware:
     """Open every bus and the IMU of ``description``, disarmed; close what was opened on
-    failure."""
+    failure. ``pose_source``: where the body is in the world, if anything knows (``gaitd
+    sim``)."""
     opened: list[JointBus] = []
     imu: ImuReader | None = None
     try:
@@ -184,7 +186,7 @@ def open_hardware(description: RobotDescription) -> Hardware:
             )
         lx = [bus.driver for bus in opened if isinstance(bus, LxJointBus)]
         serve = (lambda deadline: serve_until(lx, deadline)) if lx else None
-        return Hardware(description, opened, imu, serve)
+        return Hardware(description, opened, imu, serve, pose_source)
     except BaseException:
         for joint_bus in opened:
             joint_bus.close()

@@ -15,6 +15,11 @@ stalled or blocked (arming another bus), and so asked nobody, does not blame the
 Joints that never answered are init's to report (``Service``, ``INIT_TIMEOUT_S``).
 
 Joint vectors are in the description's joint order, in joint radians.
+
+An optional :class:`PoseSource` says where the body is in the world. A robot has none
+(its IMU gives attitude only, and gaitd estimates no position); ``gaitd sim`` hands in the
+simulated world's ground truth (``firmware_host.simulation``), which the recording then
+carries as ``/tf`` world → base_link. The pose never reaches the controller.
 """
 
 from __future__ import annotations
@@ -47,6 +52,27 @@ class DeviceFault:
         return f"{self.joint}: {self.reason}"
 
 
+@dataclass(frozen=True)
+class Pose:
+    """The trunk in the world frame: position x, y, z [m] (z up) and Z-Y-X attitude roll,
+    pitch, yaw [rad] (pitch > 0 nose down, as the IMU reports it)."""
+
+    x: float
+    y: float
+    z: float
+    roll: float
+    pitch: float
+    yaw: float
+
+
+class PoseSource(Protocol):
+    """Where the body is, from outside the robot (a simulation's ground truth)."""
+
+    def read(self) -> Pose | None:
+        """The newest pose, without blocking; None if none has arrived yet."""
+        ...
+
+
 class JointBus(Protocol):
     """One bus of joints, adapted to what the loop needs (see ``firmware_host.buses``)."""
 
@@ -76,11 +102,15 @@ class Hardware:
         buses: Sequence[JointBus],
         imu: ImuReader | None,
         serve: Callable[[float], None] | None = None,
+        pose_source: PoseSource | None = None,
     ) -> None:
         """``serve(deadline_s)`` answers the buses until the tick deadline (half-duplex
-        read round trips, see ``drivers.lx224.bus.serve_until``); None if nothing needs it."""
+        read round trips, see ``drivers.lx224.bus.serve_until``); None if nothing needs it.
+        ``pose_source``: see the module docstring; its owner closes it."""
         self.description = description
         self._serve = serve
+        self._pose_source = pose_source
+        self._pose: Pose | None = None
         self.buses = tuple(buses)
         self.imu = imu
         self.n_joints = len(description.joints)
@@ -110,6 +140,8 @@ class Hardware:
             reading = self.imu.attitude
             if reading is not None and not self.imu.is_stale(now):
                 self._attitude = Attitude(roll=reading.roll, pitch=reading.pitch, yaw=reading.yaw)
+        if self._pose_source is not None:
+            self._pose = self._pose_source.read()
 
     def write(self, position: FloatArray, velocity: FloatArray, now: float) -> None:
         """DESIGN §2 step 5: one batch of commands per bus."""
@@ -210,6 +242,11 @@ class Hardware:
         """Body attitude for the feedback as of the last :meth:`collect`, or ``None`` when
         there was no fresh IMU reading."""
         return self._attitude
+
+    def pose(self) -> Pose | None:
+        """The body's pose in the world as of the last :meth:`collect`; None without a
+        pose source (a robot) or before its first pose."""
+        return self._pose
 
     # ---------------------------------------------------------------- life cycle
     def close(self) -> None:

@@ -12,10 +12,17 @@ group of its own (Ctrl-C reaches the service, which walks the robot down and the
 the world, :mod:`firmware_host.childproc`) and, where permitted, at SCHED_FIFO one below
 the control loop's priority (or a negative nice value: :func:`~firmware_host.realtime.
 raise_priority`); :attr:`SimulatedRobot.device_priority` says what it got.
+
+The world also knows what no device tells: where the body really is. It sends that on a
+side channel (:mod:`sim_stub.pose`), which :attr:`SimulatedRobot.ground_truth` reads as
+the hardware's optional pose source (``firmware_host.hardware.PoseSource``): the recording
+carries it as ``/tf`` world → base_link, and the summary adds the distance walked and
+whether the body fell. ``gaitd run`` has no such source: its ``/tf`` is attitude only.
 """
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 from dataclasses import replace
 from types import TracebackType
@@ -23,8 +30,10 @@ from typing import Any, Literal
 
 from firmware_host.childproc import start_detached
 from firmware_host.description.model import BusDescription, RobotDescription
+from firmware_host.hardware import Pose
 from firmware_host.realtime import priority_of
 from sim_stub.geometry import LegJoints
+from sim_stub.pose import PoseReceiver, pose_channel
 from sim_stub.world import SimBus, SimJoint, WorldSpec, serve_world
 
 PlantKind = Literal["kinematic", "mujoco"]  # the body: kinematic, or the MuJoCo twin
@@ -98,6 +107,41 @@ def device_priority(description: RobotDescription) -> int:
     return max(1, (description.realtime.priority or 0) - 1)
 
 
+class GroundTruth:
+    """The simulated world's true trunk pose: a :class:`~firmware_host.hardware.PoseSource`.
+
+    :meth:`read` drains the side channel without blocking. :attr:`distance` is how far the
+    trunk got, in a straight line over the ground (x, y), from the first pose the world
+    sent (at power-up) to the newest one read; :attr:`fell` is the world's verdict, latched
+    (the twin: trunk tilted more than 60° from upright or its origin below 45 % of the
+    stand height above the ground, ``sim_stub.twin.model.fallen``; the kinematic body
+    cannot fall).
+    """
+
+    def __init__(self, receiver: PoseReceiver) -> None:
+        self._receiver = receiver
+
+    def read(self) -> Pose | None:
+        p = self._receiver.latest()
+        return None if p is None else Pose(p.x, p.y, p.z, p.roll, p.pitch, p.yaw)
+
+    @property
+    def distance(self) -> float:
+        """[m], 0 before two poses have arrived."""
+        first, last = self._receiver.first, self._receiver.latest()
+        if first is None or last is None:
+            return 0.0
+        return math.hypot(last.x - first.x, last.y - first.y)
+
+    @property
+    def fell(self) -> bool:
+        last = self._receiver.latest()
+        return last is not None and last.fell
+
+    def close(self) -> None:
+        self._receiver.close()
+
+
 class SimulatedRobot:
     """A running simulated robot in a child process; a context manager."""
 
@@ -105,15 +149,18 @@ class SimulatedRobot:
         self, description: RobotDescription, terrain: str = "flat", plant: PlantKind = "kinematic"
     ) -> None:
         self._conn, child = multiprocessing.Pipe()
+        world_end, reader_end = pose_channel()
+        self.ground_truth = GroundTruth(PoseReceiver(reader_end))
         try:
             self._process = start_detached(
                 serve_world,
-                (world_spec(description, terrain, plant), child),
+                (world_spec(description, terrain, plant), child, world_end),
                 name="gaitd-sim-world",
                 priority=device_priority(description),
             )
         finally:
             child.close()
+            world_end.close()
         if not self._conn.poll(_START_TIMEOUT_S):
             self.close()
             raise SimulationError("the simulated robot did not start in time")
@@ -149,7 +196,8 @@ class SimulatedRobot:
         return replace(description, buses=tuple(buses), imu=imu)
 
     def request(self, op: str, **kwargs: Any) -> Any:
-        """Ask the world process: ``positions``, ``body``, ``history``, ``inject``."""
+        """Ask the world process: ``positions``, ``body``, ``history``, ``inject``,
+        ``push``."""
         self._conn.send((op, kwargs))
         if not self._conn.poll(_REQUEST_TIMEOUT_S):
             raise SimulationError(f"the simulated robot did not answer {op!r}")
@@ -170,6 +218,7 @@ class SimulatedRobot:
                 self._process.kill()
                 self._process.join()
         self._conn.close()
+        self.ground_truth.close()
 
     def __enter__(self) -> SimulatedRobot:
         return self
