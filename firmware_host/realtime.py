@@ -38,6 +38,7 @@ import ctypes.util
 import gc
 import os
 import resource
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -151,6 +152,17 @@ def raise_priority(priority: int) -> None:
     if nice < os.getpriority(os.PRIO_PROCESS, 0):
         with contextlib.suppress(PermissionError):
             os.setpriority(os.PRIO_PROCESS, 0, nice)  # on Linux: this thread only
+
+
+@contextlib.contextmanager
+def scheduling_restored() -> Iterator[None]:
+    """Give the calling thread back its scheduling policy and priority on exit: a process
+    that ran the service in-process (a test, a notebook) is not left SCHED_FIFO."""
+    policy, param = os.sched_getscheduler(0), os.sched_getparam(0)
+    try:
+        yield
+    finally:
+        os.sched_setscheduler(0, policy, param)
 
 
 def priority_of(tid: int) -> str:

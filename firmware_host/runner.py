@@ -22,7 +22,7 @@ from firmware_host.hardware import PoseSource
 from firmware_host.link.commands import CommandSpec
 from firmware_host.link.config import LinkConfig, LinkOverrides
 from firmware_host.link.robot import RobotLink
-from firmware_host.realtime import apply_realtime
+from firmware_host.realtime import apply_realtime, scheduling_restored
 from firmware_host.recording.recorder import Recorder
 from firmware_host.recording.records import RecordLayout
 from firmware_host.service import RunSummary, Service
@@ -89,7 +89,7 @@ def run_service(
     """
     bus_budgets(description)
     locomotion = build_locomotion(description)
-    with open_hardware(description, pose_source) as hardware:
+    with open_hardware(description, pose_source) as hardware, scheduling_restored():
         rt = description.realtime
         report = apply_realtime(rt.priority, rt.lock_memory, rt.freeze_gc)
         if report.warning:

@@ -171,3 +171,20 @@ def test_a_bad_priority_is_a_clear_error_and_changes_nothing() -> None:
         assert error is not None, priority
         assert error.startswith("real-time priority must be an integer 1..99 (SCHED_FIFO), got ")
     assert out["after"] == out["before"]
+
+
+@pytest.mark.skipif(not _privileged(), reason="needs the privilege to be granted SCHED_FIFO")
+def test_a_process_that_ran_the_service_in_process_is_not_left_real_time() -> None:
+    code = textwrap.dedent(
+        """
+        import os
+        from firmware_host.realtime import apply_realtime, scheduling_restored
+        with scheduling_restored():
+            apply_realtime(10, False, False)
+            inside = os.sched_getscheduler(0) & ~os.SCHED_RESET_ON_FORK
+        print(inside, os.sched_getscheduler(0))
+        """
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            timeout=60, check=True)
+    assert [int(v) for v in result.stdout.split()] == [os.SCHED_FIFO, os.SCHED_OTHER]
