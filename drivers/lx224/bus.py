@@ -14,8 +14,8 @@ One :class:`LX224Bus` per serial port (DESIGN §2 step 1 and 5, reference §5):
   is dated from the clock read *after* the port accepted the request, so a thread held up
   between planning and writing cannot declare a reply missed that is still to come.
 - A read is only sent if its reply, turnaround included, is expected before the next
-  tick, so only a late or missing reply can delay a write (by at most the turnaround plus
-  ``reply_timeout``; ``stats.batches_deferred``). The turnaround is measured per bus
+  tick, so only a late or missing reply can delay a write (by at most ``reply_latency``
+  plus ``reply_timeout``; ``stats.batches_deferred``). The turnaround is measured per bus
   (:attr:`turnaround`): each reply's arrival after its bytes left the wire updates a
   running estimate (``timing.TurnaroundEstimate``), which starts at ``reply_latency``.
   The first read of a tick is planned with at most ``reply_latency``, so that an estimate
@@ -92,7 +92,8 @@ class LX224Bus:
     [s]: the MOVE_TIME_WRITE time (default one tick, so servos interpolate between
     setpoints). ``reply_latency`` [s]: servo latency plus host turnaround assumed per read
     until the driver has measured it (:attr:`turnaround`).
-    ``reply_timeout`` [s]: how long after the expected reply a read counts as missed.
+    ``reply_timeout`` [s]: how long after the reply expected at ``reply_latency`` a read
+    counts as missed (fixed: the measured turnaround plans reads, it moves no deadline).
     ``miss_limit``: consecutive misses before a servo is reported not responding.
     ``vin_range_mv``, ``max_temperature_c``: health thresholds. ``clock``: the clock
     ``now`` is read from (CLOCK_MONOTONIC), consulted only to never date a transmission
@@ -132,7 +133,7 @@ class LX224Bus:
         self.tick_period = tick_period
         self.telemetry_every = telemetry_every
         self.reply_latency = reply_latency
-        self._turnaround = TurnaroundEstimate(reply_latency, reply_timeout)
+        self._turnaround = TurnaroundEstimate(reply_latency, reply_latency + reply_timeout)
         self._tick_reads = 0
         self.reply_timeout = reply_timeout
         self._bt = byte_time(baud)
@@ -388,7 +389,7 @@ class LX224Bus:
             wire_end = max(now, self._clock()) + self._reply_bytes[p.command] * self._bt
             expected = wire_end + self._turnaround.budget
             if expected > p.expected:
-                deadline = max(p.deadline, expected + self.reply_timeout)
+                deadline = max(p.deadline, wire_end + self.reply_latency + self.reply_timeout)
                 self._pending = _Pending(
                     p.index, p.command, p.earliest, wire_end, p.expected, deadline
                 )
@@ -459,14 +460,15 @@ class LX224Bus:
             self._schedule.sent(index, command)
             reply_bytes = self._reply_bytes[command] * self._bt
             wire_end = self._tx_free_at + reply_bytes
-            expected = wire_end + self._turnaround.budget
+            # The deadline does not follow the estimate: a servo that answers late would
+            # otherwise raise the estimate until it passed for answering in time.
             self._pending = _Pending(
                 index,
                 command,
                 self._tx_free_from + reply_bytes,
                 wire_end,
-                expected,
-                expected + self.reply_timeout,
+                wire_end + self._turnaround.budget,
+                wire_end + self.reply_latency + self.reply_timeout,
             )
             self._stats.reads_sent += 1
             self._tick_reads += 1
