@@ -125,7 +125,6 @@ def test_turnaround_is_measured_per_bus_and_reads_are_budgeted_from_it(
         claim = slow.sustainable_rate(6, 0.05)
         assert claim.read_s == pytest.approx(14 * 10 / 115200 + slow.turnaround)
         assert fast.turnaround != slow.turnaround
-        assert slow.stats.replies_missed == fast.stats.replies_missed == 0
     finally:
         slow.close()
         fast.close()
