@@ -12,8 +12,9 @@ The evidence, each over the silence window (the span the device was quiet):
   simulated robot): the share of the window the most-delayed of their threads spent
   runnable but waiting for a CPU (``/proc/PID/task/TID/schedstat``, run-queue delay). A
   starved device waits most of the window; a stopped, killed or faulty one waits for
-  nothing. The kernel adds a wait to run-queue delay only when it ends, so a thread that
-  is runnable now and got no CPU at all in the window counts as having waited all of it.
+  nothing. The kernel adds a wait to run-queue delay only when it ends, so the wait still
+  under way is added: the time since the last reading at which the thread had run, if it
+  is runnable and has not run since.
 * **CPU pressure** — ``/proc/pressure/cpu`` "some": the share of the window in which
   some task waited for a CPU. It is host-wide, so it is high on any oversubscribed
   machine, the device's fault or not (on the 2-core machine shared by seven test runs it
@@ -83,10 +84,17 @@ def describe(evidence: HostEvidence) -> str:
 
 
 @dataclass(frozen=True)
+class _Thread:
+    ran_ns: int  # on a CPU so far
+    waited_ns: int  # runnable but waiting for a CPU, so far (each wait added when it ends)
+    runnable: bool  # state R at the reading
+
+
+@dataclass(frozen=True)
 class _Reading:
     t: float  # monotonic s
     stall_us: int | None  # PSI "some" total [µs]
-    cpu_ns: dict[int, tuple[int, int]]  # device thread id -> (ran, waited) so far [ns]
+    threads: dict[int, _Thread]  # device thread id -> its CPU time so far
 
 
 class HostLoad:
@@ -106,15 +114,18 @@ class HostLoad:
         self.window_s = window_s
         self._every_s = window_s / _READINGS_PER_WINDOW
         self._pressure_fd = _open_or_none(pressure_path)
-        self._wait_fds: dict[int, int] = {}
-        self._tasks: dict[int, Path] = {}
+        self._thread_fds: dict[int, tuple[int, int]] = {}  # tid -> schedstat, stat
         for pid in device_pids:
             with contextlib.suppress(OSError):
                 for task in Path(f"/proc/{pid}/task").iterdir():
-                    fd = _open_or_none(str(task / "schedstat"))
-                    if fd is not None:
-                        self._wait_fds[int(task.name)] = fd
-                        self._tasks[int(task.name)] = task
+                    schedstat = _open_or_none(str(task / "schedstat"))
+                    stat = _open_or_none(str(task / "stat"))
+                    if schedstat is not None and stat is not None:
+                        self._thread_fds[int(task.name)] = (schedstat, stat)
+                    else:
+                        for fd in (schedstat, stat):
+                            if fd is not None:
+                                os.close(fd)
         self._lateness: deque[tuple[float, float]] = deque()
         self._readings: deque[_Reading] = deque()
 
@@ -142,38 +153,20 @@ class HostLoad:
         pressure = wait = None
         if span > 0 and latest.stall_us is not None and base.stall_us is not None:
             pressure = (latest.stall_us - base.stall_us) / 1e6 / span
-        if span > 0 and self._wait_fds:
-            wait = max(
-                (self._wait_share(tid, was, latest, span) for tid, was in base.cpu_ns.items()),
-                default=0.0,
-            )
+        if span > 0 and self._thread_fds:
+            readings = [r for r in self._readings if r.t > base.t]
+            readings = [base, *readings, latest]
+            wait = max((_wait_share(tid, readings) for tid in base.threads), default=0.0)
         return HostEvidence(self.window_s, lateness, wait, pressure)
 
-    def _wait_share(
-        self, tid: int, before: tuple[int, int], latest: _Reading, span: float
-    ) -> float:
-        """Share of ``span`` seconds thread ``tid`` waited for a CPU since it had run and
-        waited ``before`` [ns]; one that is gone (a killed device) waited for nothing."""
-        if tid not in latest.cpu_ns:
-            return 0.0
-        ran, waited = latest.cpu_ns[tid]
-        if ran == before[0] and self._runnable(tid):
-            return 1.0  # waiting still, since before the window began
-        return min(1.0, (waited - before[1]) / 1e9 / span)
-
-    def _runnable(self, tid: int) -> bool:
-        try:
-            stat = (self._tasks[tid] / "stat").read_text()
-        except OSError:
-            return False
-        return stat.rsplit(")", 1)[1].split()[0] == "R"
-
     def close(self) -> None:
-        for fd in [self._pressure_fd, *self._wait_fds.values()]:
-            if fd is not None:
-                os.close(fd)
+        fds = [fd for pair in self._thread_fds.values() for fd in pair]
+        if self._pressure_fd is not None:
+            fds.append(self._pressure_fd)
+        for fd in fds:
+            os.close(fd)
         self._pressure_fd = None
-        self._wait_fds.clear()
+        self._thread_fds.clear()
 
     def _read(self, now: float) -> _Reading:
         stall = None
@@ -181,12 +174,31 @@ class HostLoad:
             with contextlib.suppress(OSError, ValueError, IndexError):
                 first = os.pread(self._pressure_fd, 256, 0).split(b"\n", 1)[0]
                 stall = int(first.rsplit(b"total=", 1)[1])
-        cpu = {}
-        for tid, fd in self._wait_fds.items():
+        threads = {}
+        for tid, (schedstat, stat) in self._thread_fds.items():
             with contextlib.suppress(OSError, ValueError, IndexError):
-                ran, waited = os.pread(fd, 128, 0).split()[:2]
-                cpu[tid] = (int(ran), int(waited))
-        return _Reading(now, stall, cpu)
+                ran, waited = os.pread(schedstat, 128, 0).split()[:2]
+                state = os.pread(stat, 512, 0).rsplit(b")", 1)[1].split()[0]
+                threads[tid] = _Thread(int(ran), int(waited), state == b"R")
+        return _Reading(now, stall, threads)
+
+
+def _wait_share(tid: int, readings: Sequence[_Reading]) -> float:
+    """Share of the span of ``readings`` that thread ``tid`` waited for a CPU: the waits
+    the kernel booked, plus the one under way (module docstring). A thread that is gone
+    (a killed device) waited for nothing."""
+    first, last = readings[0].threads[tid], readings[-1].threads.get(tid)
+    span = readings[-1].t - readings[0].t
+    if last is None:
+        return 0.0
+    booked = (last.waited_ns - first.waited_ns) / 1e9
+    under_way = 0.0
+    for before, after in zip(readings[-2::-1], readings[:0:-1], strict=True):
+        b, a = before.threads.get(tid), after.threads.get(tid)
+        if b is None or a is None or not a.runnable or a.ran_ns != b.ran_ns:
+            break
+        under_way += after.t - before.t
+    return min(1.0, (booked + under_way) / span)
 
 
 def _open_or_none(path: str) -> int | None:

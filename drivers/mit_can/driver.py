@@ -300,8 +300,8 @@ class MitCanDriver:
                 break
             try:
                 msg = self._bus.recv(timeout=remaining)
-            except can.CanError as err:
-                self._bus_track.on_recv_error(err)
+            except (can.CanError, OSError) as err:
+                self._bus_track.on_recv_error(_can_error(err))
                 break
             if msg is not None:
                 self._route(msg, time.monotonic())
@@ -321,16 +321,16 @@ class MitCanDriver:
             track.expecting = True  # a failed send leaves the state as stale as a lost reply
             try:
                 bus.send(msg, timeout=0)
-            except can.CanError as err:
-                on_error(err)
+            except (can.CanError, OSError) as err:
+                on_error(_can_error(err))
 
     def _drain(self, now: float) -> None:
         recv = self._bus.recv
         for _ in range(MAX_FRAMES_PER_COLLECT):
             try:
                 msg = recv(timeout=0)
-            except can.CanError as err:
-                self._bus_track.on_recv_error(err)
+            except (can.CanError, OSError) as err:
+                self._bus_track.on_recv_error(_can_error(err))
                 return
             if msg is None:
                 return
@@ -351,6 +351,14 @@ class MitCanDriver:
             self._bus_track.foreign_frames += 1
             return
         track.on_reply(data, now)
+
+
+def _can_error(err: can.CanError | OSError) -> can.CanError:
+    """A transport's own OSError (socketcand's TCP link gone: broken pipe, reset) as the
+    CanError the health counters take, so it is counted like any failed send or read."""
+    if isinstance(err, can.CanError):
+        return err
+    return can.CanOperationError(str(err), error_code=err.errno)
 
 
 def _vector(

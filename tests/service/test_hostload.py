@@ -98,18 +98,24 @@ def _device_wait(pid: int, seconds: float = 0.6) -> float | None:
 
 @pytest.mark.usefixtures("cpu0_hogs")
 def test_a_starved_device_process_waited_and_a_stopped_one_did_not() -> None:
-    starved, stopped = _busy_child(), _busy_child()
+    starved, starving, stopped = _busy_child(), _busy_child(), _busy_child()
     try:
         os.sched_setaffinity(starved.pid, {0})  # one of four on CPU 0: waits ~3/4 of the time
+        # Idle class on CPU 0: almost never runs, so its wait is mostly still under way,
+        # not yet booked by the kernel.
+        os.sched_setaffinity(starving.pid, {0})
+        os.sched_setscheduler(starving.pid, os.SCHED_IDLE, os.sched_param(0))
         os.kill(stopped.pid, signal.SIGSTOP)
-        wait_starved = _device_wait(starved.pid)
-        wait_stopped = _device_wait(stopped.pid)
+        waits = [_device_wait(child.pid) for child in (starved, starving, stopped)]
     finally:
-        for child in (starved, stopped):
+        for child in (starved, starving, stopped):
             child.kill()
             child.wait()
+    assert all(w is not None for w in waits)
+    wait_starved, wait_starving, wait_stopped = waits
     assert wait_starved is not None and wait_starved > 0.6
-    assert wait_stopped is not None and wait_stopped < 0.01
+    assert wait_starving is not None and wait_starving > 0.9
+    assert wait_stopped == 0.0
 
 
 def test_a_device_process_that_is_gone_waited_for_nothing() -> None:

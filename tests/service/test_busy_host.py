@@ -1,0 +1,157 @@
+"""The service on a loaded host (issue 11 item 3): a device the host starves is reported as
+"host too busy"; a real fault — the device process stopped or killed, or a fault injected
+into it — still trips the e-stop within the configured silence, with two CPU hogs running."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from simrun import SimRun, run_sim, shipped
+
+from firmware_host.description.model import FaultPolicy
+from firmware_host.runner import run_service
+from firmware_host.service import Service, walk_when_standing
+from firmware_host.service_io import ServiceLinks
+from firmware_host.simulation import SimulatedRobot
+
+BOUND = 25  # ticks of silence before a joint is lost: 0.1 s at the quadruped's 250 Hz
+
+
+def _hogs(count: int, cpus: set[int] | None = None) -> list[subprocess.Popen[bytes]]:
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(count)]
+    for hog in hogs:
+        if cpus is not None:
+            os.sched_setaffinity(hog.pid, cpus)
+    return hogs
+
+
+def _stop(hogs: list[subprocess.Popen[bytes]]) -> None:
+    for hog in hogs:
+        hog.kill()
+        hog.wait()
+
+
+@pytest.fixture
+def two_hogs() -> Iterator[None]:
+    hogs = _hogs(2)
+    try:
+        yield
+    finally:
+        _stop(hogs)
+
+
+def _fault_mid_walk(
+    act: Callable[[SimulatedRobot], object], undo: Callable[[SimulatedRobot], object] | None = None
+) -> tuple[SimRun, dict[str, Any]]:
+    """Walk the quadruped; 2.5 s in, ``act`` on its simulated robot; note when the e-stop
+    came; ``undo`` 0.5 s after it."""
+    marks: dict[str, Any] = {}
+
+    def during(robot: SimulatedRobot, service: Service) -> None:
+        if service.mode.value == "walk" and service.t > 2.5 and "acted" not in marks:
+            act(robot)
+            marks["acted"] = service.tick
+        if service.mode.value == "estop" and "estop" not in marks:
+            marks["estop"] = service.tick
+        if "estop" in marks and "undone" not in marks and service.tick > marks["estop"] + 125:
+            if undo is not None:
+                undo(robot)
+            marks["undone"] = service.tick
+
+    description = shipped("quadruped", faults=FaultPolicy(silent_ticks_to_estop=BOUND))
+    run = run_sim(description, duration=5.0, script=walk_when_standing("walk"), during=during)
+    return run, marks
+
+
+def _world(robot: SimulatedRobot) -> int:
+    (pid,) = robot.device_pids
+    return pid
+
+
+def _threads(pid: int) -> list[int]:
+    return [int(task.name) for task in Path(f"/proc/{pid}/task").iterdir()]
+
+
+@pytest.mark.slow
+def test_a_device_the_host_starves_is_reported_as_host_too_busy() -> None:
+    hogs: list[subprocess.Popen[bytes]] = []
+
+    def starve(robot: SimulatedRobot) -> None:
+        # The world's threads run only when CPU 0 has nothing else to do, and it has a hog.
+        for tid in _threads(_world(robot)):
+            os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))
+            os.sched_setaffinity(tid, {0})
+        hogs.extend(_hogs(1, {0}))
+
+    def feed(robot: SimulatedRobot) -> None:
+        _stop(hogs)
+        for tid in _threads(_world(robot)):
+            os.sched_setaffinity(tid, set(range(os.cpu_count() or 1)))
+
+    try:
+        run, marks = _fault_mid_walk(starve, feed)
+    finally:
+        _stop(hogs)
+    assert "acted" in marks and "estop" in marks, (run.summary.faults, run.modes)
+    assert marks["estop"] - marks["acted"] <= BOUND + 3
+    fault = run.summary.faults[0]
+    assert fault.startswith("host too busy: no reply from "), run.summary.faults
+    assert "a device thread waited" in fault
+
+
+@pytest.mark.slow
+@pytest.mark.usefixtures("two_hogs")
+def test_a_stopped_device_process_trips_in_time_on_a_loaded_host_and_is_blamed() -> None:
+    run, marks = _fault_mid_walk(
+        lambda robot: os.kill(_world(robot), signal.SIGSTOP),
+        lambda robot: os.kill(_world(robot), signal.SIGCONT),
+    )
+    assert "acted" in marks and "estop" in marks, (run.summary.faults, run.modes)
+    assert marks["estop"] - marks["acted"] <= BOUND + 3
+    (fault,) = run.summary.faults
+    assert fault.startswith("no reply from "), fault
+
+
+@pytest.mark.slow
+@pytest.mark.usefixtures("two_hogs")
+def test_an_injected_silence_trips_in_time_on_a_loaded_host() -> None:
+    run, marks = _fault_mid_walk(
+        lambda robot: robot.request("inject", bus="leg2", fault="silent", can_id=3, silent=True)
+    )
+    assert "acted" in marks and "estop" in marks, (run.summary.faults, run.modes)
+    assert marks["estop"] - marks["acted"] <= BOUND + 3
+    assert run.summary.faults == ["no reply from RL_knee"]
+
+
+@pytest.mark.slow
+@pytest.mark.usefixtures("two_hogs")
+def test_a_killed_device_process_trips_in_time_on_a_loaded_host() -> None:
+    marks: dict[str, int] = {}
+    description = shipped("quadruped", faults=FaultPolicy(silent_ticks_to_estop=BOUND))
+    with SimulatedRobot(description) as robot:
+        walk = walk_when_standing("walk")
+
+        def script(service: Service) -> None:
+            walk(service)
+            if service.mode.value == "walk" and service.t > 2.5 and "acted" not in marks:
+                os.kill(_world(robot), signal.SIGKILL)
+                marks["acted"] = service.tick
+            if service.mode.value == "estop" and "estop" not in marks:
+                marks["estop"] = service.tick
+
+        summary = run_service(
+            robot.description, ServiceLinks(echo_log=False), duration=4.0, script=script,
+            device_pids=robot.device_pids,
+        )
+    assert "acted" in marks and "estop" in marks, summary.faults
+    assert marks["estop"] - marks["acted"] <= BOUND + 3
+    (fault,) = summary.faults
+    assert fault.startswith("no reply from "), fault
+    assert summary.final_mode == "estop"
