@@ -9,7 +9,7 @@ the robot.
 The simulated devices stand in for hardware that keeps its own time, so they must not be
 starved by whatever else the host runs (issue 11): the world process runs in a process
 group of its own (Ctrl-C reaches the service, which walks the robot down and then stops
-the world, :mod:`firmware_host.childproc`) and, where permitted, at SCHED_FIFO one above
+the world, :mod:`firmware_host.childproc`) and, where permitted, at SCHED_FIFO one below
 the control loop's priority (or a negative nice value: :func:`~firmware_host.realtime.
 raise_priority`); :attr:`SimulatedRobot.device_priority` says what it got.
 """
@@ -17,7 +17,6 @@ raise_priority`); :attr:`SimulatedRobot.device_priority` says what it got.
 from __future__ import annotations
 
 import multiprocessing
-import os
 from dataclasses import replace
 from types import TracebackType
 from typing import Any, Literal
@@ -93,11 +92,11 @@ def world_spec(
 
 
 def device_priority(description: RobotDescription) -> int:
-    """SCHED_FIFO priority for the simulated devices: one above the control loop's (1 when
-    the loop is not real-time). Hardware keeps its own time whatever the host runs, the
-    service included; the device threads mostly sleep on their transports, so the loop
-    still has a CPU (the machine has two or more) whenever it wakes."""
-    return min(os.sched_get_priority_max(os.SCHED_FIFO), (description.realtime.priority or 0) + 1)
+    """SCHED_FIFO priority for the simulated devices: one below the control loop's, so the
+    loop always comes first (a device process that spins must not starve it: one at the
+    loop's priority + 1 froze a loop for 95 s on a loaded host), and above every normally
+    scheduled process (at least 1, also when the loop is not real-time)."""
+    return max(1, (description.realtime.priority or 0) - 1)
 
 
 class SimulatedRobot:

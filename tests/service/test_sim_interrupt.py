@@ -105,7 +105,7 @@ def test_the_simulated_robot_is_out_of_the_terminals_reach_and_raised(tmp_path: 
         threads = [int(t.name) for t in Path(f"/proc/{pid}/task").iterdir()]
         assert len(threads) > 3  # the device threads, every one of them raised
         if _fifo_permitted():
-            expected = f"SCHED_FIFO {(description.realtime.priority or 0) + 1}"
+            expected = f"SCHED_FIFO {(description.realtime.priority or 0) - 1}"
             assert robot.device_priority == expected
             assert all(os.sched_getscheduler(t) == os.SCHED_FIFO for t in threads)
 
