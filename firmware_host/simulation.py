@@ -102,8 +102,9 @@ def world_spec(
 
 def device_priority(description: RobotDescription) -> int:
     """SCHED_FIFO priority for the simulated devices: one below the control loop's, so the
-    loop still comes first, and above every normally scheduled process (at least 1, also
-    when the loop is not real-time: hardware keeps time whatever the host does)."""
+    loop always comes first (a device process that spins must not starve it: one at the
+    loop's priority + 1 froze a loop for 95 s on a loaded host), and above every normally
+    scheduled process (at least 1, also when the loop is not real-time)."""
     return max(1, (description.realtime.priority or 0) - 1)
 
 
