@@ -22,7 +22,7 @@ from drivers.lx224.joints import ServoJoint
 from drivers.mit_can.driver import MitCanDriver
 from drivers.mit_can.models import MotorJoint
 from firmware_host.description.model import BusDescription, JointDescription, RobotDescription
-from firmware_host.hardware import Hardware, JointBus
+from firmware_host.hardware import BusSilence, Hardware, JointBus
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -127,12 +127,14 @@ class MitJointBus:
             [-np.inf if m.last_reply is None else m.last_reply for m in self.driver.health.motors]
         )
 
-    def waiting_since(self) -> FloatArray:
-        motors = self.driver.health.motors
-        return np.array([np.nan if m.waiting_since is None else m.waiting_since for m in motors])
-
-    def bus_fault(self) -> str | None:
-        return f"bus {self.name} off" if self.driver.health.bus.bus_off else None
+    def silence(self) -> BusSilence:
+        health = self.driver.health
+        motors = health.motors
+        return BusSilence(
+            np.array([-np.inf if m.last_reply is None else m.last_reply for m in motors]),
+            np.array([np.nan if m.waiting_since is None else m.waiting_since for m in motors]),
+            f"bus {self.name} off" if health.bus.bus_off else None,
+        )
 
     def close(self) -> None:
         try:
@@ -234,12 +236,14 @@ class LxJointBus:
     def last_seen(self) -> FloatArray:
         return np.array([h.last_seen for h in self.driver.health])
 
-    def waiting_since(self) -> FloatArray:
-        return np.array([h.unanswered_since for h in self.driver.health])
-
-    def bus_fault(self) -> str | None:
+    def silence(self) -> BusSilence:
+        health = self.driver.health
         error = self.driver.transport_error
-        return None if error is None else f"port {self.driver.url}: {error}"
+        return BusSilence(
+            np.array([h.last_seen for h in health]),
+            np.array([h.unanswered_since for h in health]),
+            None if error is None else f"port {self.driver.url}: {error}",
+        )
 
     def close(self) -> None:
         self.driver.close()

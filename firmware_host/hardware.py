@@ -23,7 +23,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from types import TracebackType
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -47,6 +47,14 @@ class DeviceFault:
         return f"{self.joint}: {self.reason}"
 
 
+class BusSilence(NamedTuple):
+    """What the silence rule reads of one bus, from one look at its driver's health."""
+
+    last_seen: FloatArray  # per joint, time of the latest reply [s]; -inf or NaN: never
+    waiting_since: FloatArray  # per joint, the oldest request unanswered since; NaN: none
+    fault: str | None  # the whole bus is gone, and why
+
+
 class JointBus(Protocol):
     """One bus of joints, adapted to what the loop needs (see ``firmware_host.buses``)."""
 
@@ -62,8 +70,7 @@ class JointBus(Protocol):
     @property
     def positions(self) -> FloatArray: ...
     def last_seen(self) -> FloatArray: ...  # per joint, time of the latest reply [s]
-    def waiting_since(self) -> FloatArray: ...  # oldest request unanswered since; NaN: none
-    def bus_fault(self) -> str | None: ...  # the whole bus is gone, and why
+    def silence(self) -> BusSilence: ...
     def close(self) -> None: ...
 
 
@@ -183,12 +190,12 @@ class Hardware:
         and every joint of a bus that is gone."""
         lost = []
         for bus in self.buses:
-            gone = bus.bus_fault()
+            seen, waiting, gone = bus.silence()
             if gone is not None:
                 lost += [DeviceFault(name, gone) for name in bus.joint_names]
                 continue
-            answered = np.isfinite(bus.last_seen())
-            waited = self._now - bus.waiting_since()  # NaN: nothing outstanding
+            answered = np.isfinite(seen)
+            waited = self._now - waiting  # NaN: nothing outstanding
             for name, ever, silent_for in zip(bus.joint_names, answered, waited, strict=True):
                 if ever and silent_for > self._silent_s:
                     lost.append(DeviceFault(name, f"no reply for {silent_for:.3f} s"))

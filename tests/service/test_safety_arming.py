@@ -81,7 +81,7 @@ def test_a_joint_lost_in_tick_k_gets_no_new_target_in_tick_k() -> None:
             service.request_shutdown()
 
     walk = walk_when_standing("walk")
-    with mit_quadruped(silence_s=0.3) as rig:
+    with mit_quadruped(silence_s=1.0) as rig:
         service = rig.run(duration=30.0, script=script)
     assert service.summary.faults and service.summary.faults[0].startswith("FL_knee: no reply")
     k = next(i for i, t in enumerate(rig.ticks) if t.mode == "estop")

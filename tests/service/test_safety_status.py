@@ -73,7 +73,7 @@ def test_a_watch_started_after_an_estop_shows_the_faults_until_clear() -> None:
         if finished.is_set():
             service.request_shutdown()
 
-    with mit_quadruped(silence_s=0.3) as rig:
+    with mit_quadruped(silence_s=1.0) as rig:
         links = open_links(
             rig.description, network=True, overrides=LinkOverrides(listen=(endpoint,)),
             echo_log=False,

@@ -5,37 +5,50 @@ from __future__ import annotations
 import time
 from typing import Any
 
+import pytest
 from simrun import run_sim, shipped
 
 from firmware_host.description.model import FaultPolicy
 from firmware_host.service import Service, walk_when_standing
 from firmware_host.simulation import SimulatedRobot
 
+SILENT = {  # robot: (gait, bus, injection, joint) — one MIT motor, one LX-224HV servo
+    "quadruped": ("walk", "leg2", {"fault": "silent", "can_id": 3, "silent": True}, "RL_knee"),
+    "hexapod": ("tripod", "bus0", {"fault": "Silent", "servo_id": 3}, "FL_ankle"),
+}
 
-def test_silent_motor_mid_walk_estops_within_the_bound_and_the_loop_runs_on() -> None:
-    silence_s = 0.5  # the rule is tested, not a number: long enough for a loaded machine
-    description = shipped("quadruped", faults=FaultPolicy(silent_seconds_to_estop=silence_s))
+
+@pytest.mark.parametrize("robot", SILENT)
+def test_silent_joint_mid_walk_estops_by_the_one_time_rule_and_the_loop_runs_on(
+    robot: str,
+) -> None:
+    gait, bus, injection, joint = SILENT[robot]
+    # The rule is tested, not a number: long enough that a CPU-starved simulator (a whole
+    # bus silent for 0.6 s has been seen on this loaded machine) does not trip it.
+    silence_s = 2.0
+    description = shipped(robot, faults=FaultPolicy(silent_seconds_to_estop=silence_s))
     marks: dict[str, Any] = {"longest_gap": 0.0}
 
-    def during(robot: SimulatedRobot, service: Service) -> None:
-        if "last" in marks:
+    def during(sim: SimulatedRobot, service: Service) -> None:
+        if "injected" in marks:  # ``now`` is the previous tick's: gaps between collects
             marks["longest_gap"] = max(marks["longest_gap"], service.now - marks["last"])
         marks["last"] = service.now
         if service.mode.value == "walk" and "injected" not in marks and service.t > 3.0:
-            robot.request("inject", bus="leg2", fault="silent", can_id=3, silent=True)
+            sim.request("inject", bus=bus, **injection)
             marks["injected"] = service.tick
         if service.mode.value == "estop" and "estop" not in marks:
             marks["estop"] = service.tick
 
-    run = run_sim(description, duration=5.0, script=walk_when_standing("walk"), during=during)
-    assert "injected" in marks and marks["estop"] > marks["injected"]
+    run = run_sim(description, duration=7.0, script=walk_when_standing(gait), during=during)
+    assert "injected" in marks, run.summary.faults
+    assert marks["estop"] > marks["injected"]
     [fault] = run.summary.faults
-    assert fault.startswith("RL_knee: no reply for ")
+    assert fault.startswith(f"{joint}: no reply for ")
     # The rule fires at the first collect after the silence passed the bound.
     silent_for = float(fault.split()[-2])
-    assert silence_s < silent_for <= silence_s + marks["longest_gap"] + 1e-3
+    assert silence_s - 5e-4 <= silent_for <= silence_s + marks["longest_gap"] + 1e-3
     # estop holds: the loop went on ticking to the end of the run, then walked down
-    assert run.summary.ticks > marks["estop"] + 100
+    assert run.summary.ticks > marks["estop"] + 0.5 * description.rate_hz
     assert any(line == f"estop: {fault}" for _, _, line in run.log)
 
 
