@@ -148,7 +148,8 @@ def test_device_gone_is_a_status_not_an_exception(pty_pair: PtyPair, until: Unti
         reader.poll(1.05)
         reader.poll(1.2)
         assert reader.counters.io_errors == 2
-        assert reader.fault is not None and pty_pair.path in reader.fault
+        # worded like a joint bus's fault, so the service shows it as "imu: port ...: ..."
+        assert reader.fault is not None and reader.fault.startswith(f"port {pty_pair.path}: ")
         assert reader.is_stale(1.2)
         assert reader.attitude is not None and reader.attitude.timestamp == 1.0
 
