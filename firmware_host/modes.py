@@ -14,8 +14,9 @@
 
     any mode ──estop──▶ estop ──clear──▶ init     (only ``clear`` leaves estop)
 
-``init`` reads every joint's position; ``standup`` ramps from those positions to the
-stand pose; ``stopping`` lets the controller bring amplitudes to zero smoothly;
+``init`` reads every joint's position with nothing armed; once all are known, every bus
+type is armed on one step between two ticks (MIT motors' enable sequence, LX-224HV torque
+on) and ``ready`` follows; ``standup`` ramps from those positions to the stand pose; ``stopping`` lets the controller bring amplitudes to zero smoothly;
 ``rest`` ramps to the rest pose, then the joints are unloaded.
 """
 
