@@ -17,7 +17,8 @@
 ``init`` reads every joint's position with nothing armed; once all are known, every bus
 type is armed on one step between two ticks (MIT motors' enable sequence, LX-224HV torque
 on) and ``ready`` follows; ``standup`` ramps from those positions to the stand pose;
-``stopping`` lets the controller bring amplitudes to zero smoothly; ``rest`` ramps to the rest pose, then the joints are unloaded.
+``stopping`` lets the controller bring amplitudes to zero smoothly; ``rest`` ramps to
+the rest pose, then the joints are unloaded.
 """
 
 from __future__ import annotations
