@@ -6,7 +6,8 @@ One :meth:`Locomotion.step` is, for every batch row at once:
    GD-CPG network, so that changes pass through its filters (Eq. 1) and never jump;
 2. advance the network exactly by ``dt`` (:class:`controllers.cpg.GDCPG`);
 3. warp the phase by the duty factor (Eq. 4), form the thigh signal c + r·sin w, the
-   knee and ankle half-waves (Eq. 5, 6) and the vestibular feedback (Eq. 11–13);
+   knee and ankle half-waves (Eq. 5, 6) and the vestibular feedback (Eq. 11–13: pitch and
+   roll as an offset, yaw as each leg's stride factor, :mod:`controllers.feedback`);
 4. scale to joint radians (``neutral + direction·scale·signal``) and clip to the limits.
 
 Velocities are the exact time derivative of the signals (the feedback is taken as
@@ -26,7 +27,14 @@ import numpy.typing as npt
 
 from controllers import mapping
 from controllers.cpg import GDCPG, CPGState
-from controllers.feedback import Attitude, FeedbackGains, leg_signs
+from controllers.feedback import (
+    Attitude,
+    FeedbackGains,
+    follow_stride,
+    leg_signs,
+    stride_factors,
+    wrap_angle,
+)
 from controllers.gaits import GaitPreset
 from controllers.layout import RobotLayout
 
@@ -91,6 +99,8 @@ class LocomotionState:
     gait: str
     attitude: FloatArray  # pitch, roll, yaw error in force, (batch, 3)
     feed: FloatArray
+    stride: FloatArray  # yaw stride factor and its rate, (batch, n_legs, 2)
+    stride_target: FloatArray  # (batch, n_legs)
     cos_w: FloatArray
 
 
@@ -144,6 +154,10 @@ class Locomotion:
         self._x_offset_rate = blocks[:, mapping.OFFSET_RATE]
         self._x_feed = blocks[:, mapping.FEED]
         self._x_att = self._x[:, mapping.BLOCKS * n: mapping.BLOCKS * n + 3]
+        # Yaw stride factor per leg, its target and its rate (controllers.feedback).
+        self._stride = np.zeros((batch, n, 2))
+        self._stride[..., 0] = 1.0
+        self._stride_target = np.ones((batch, n))
         self._shape, self._shape_rate = np.zeros((batch, 3, n)), np.zeros((batch, 3, n))
         self._cos, self._low = np.ones((batch, n)), np.zeros((batch, n))
         # Gains shared by all rows fold into the joint matrix; per-row gains (a DE
@@ -165,8 +179,11 @@ class Locomotion:
         return np.array([preset.lag(leg) for leg in self.layout.leg_names])
 
     def _use_gains(self, preset: GaitPreset) -> None:
-        """Feedback weights (batch, 3, n) of Eq. 12 and the joint matrix that uses them."""
-        self._weights = (self._gains or preset.gains).matrix(self._signs, self.batch)
+        """Feedback weights of Eq. 12 (pitch and roll (batch, 2, n), yaw (batch, n)) and
+        the joint matrix that uses them."""
+        gains = self._gains or preset.gains
+        self._weights = gains.matrix(self._signs, self.batch)
+        self._yaw_weights = gains.yaw_weights(self._signs, self.batch)
         shared = self._weights[0] if self._shared else None
         self._g = mapping.joint_matrix(self.layout, shared)
 
@@ -229,32 +246,49 @@ class Locomotion:
         np.multiply(cpg.amplitude_rates, shape, out=self._x_amp_rate)
         np.multiply(cpg.amplitudes, shape_rate, out=self._x_shape_rate)
         self._x_offset_rate[...] = cpg.offset_rate
-        heading = self._command.heading if self._command is not None else 0.0
-        if isinstance(attitude, Attitude):
-            self._x_att[...] = (attitude.pitch, attitude.roll,  # Eq. 12 inputs
-                                math.remainder(attitude.yaw - heading, 2.0 * math.pi))
-        elif rows is not None:
-            self._x_att[:, 0], self._x_att[:, 1] = rows[:, 1], rows[:, 0]
-            yaw = rows[:, 2] - heading
-            self._x_att[:, 2] = yaw - 2.0 * math.pi * np.round(yaw / (2.0 * math.pi))
-        if attitude is not None:
-            if not self._shared:
-                if rows is None:
-                    np.matmul(self._x_att[0], self._weights, out=self._x_feed)
-                else:
-                    np.matmul(self._x_att[:, None, :], self._weights,
-                              out=self._x_feed[:, None, :])
-            self._feed_on = True
-        elif self._feed_on:
-            self._x_att[...] = 0.0
-            self._x_feed[...] = 0.0
-            self._feed_on = False
+        self._feedback(dt, attitude, rows)
         out = self._x @ self._g
         raw, velocity = out[:, : self._nj], out[:, self._nj:]
         position = np.maximum(raw, self._lower)
         np.minimum(position, self._upper, out=position)
         velocity *= position == raw  # no feed-forward into a limit
         return JointTargets(position, velocity)
+
+    def _feedback(self, dt: float, attitude: Attitude | FloatArray | None,
+                  rows: FloatArray | None) -> None:
+        """Eq. 11–13 into X: the pitch and roll feed, and the yaw stride factors that
+        scale the thigh entries (:mod:`controllers.feedback`)."""
+        heading = self._command.heading if self._command is not None else 0.0
+        if isinstance(attitude, Attitude):
+            self._x_att[...] = (attitude.pitch, attitude.roll,  # Eq. 12 inputs
+                                math.remainder(attitude.yaw - heading, 2.0 * math.pi))
+        elif rows is not None:
+            self._x_att[:, 0], self._x_att[:, 1] = rows[:, 1], rows[:, 0]
+            self._x_att[:, 2] = wrap_angle(rows[:, 2] - heading)
+        if attitude is not None:
+            if not self._shared:
+                if rows is None:
+                    np.matmul(self._x_att[0, :2], self._weights, out=self._x_feed)
+                else:
+                    np.matmul(self._x_att[:, None, :2], self._weights,
+                              out=self._x_feed[:, None, :])
+            stride_factors(self._x_att[:, 2], self._yaw_weights, out=self._stride_target)
+            self._feed_on = True
+        elif self._feed_on:
+            self._x_att[...] = 0.0
+            self._x_feed[...] = 0.0
+            self._stride_target[...] = 1.0
+            self._feed_on = False
+        # Yaw scales the thigh's oscillation: s·r·sin w, rate s·(ṙ·sin w + r·cos w·ẇ) +
+        # ṡ·r·sin w. Without feedback s returns to 1 through the same filter.
+        follow_stride(self._stride, self._stride_target,
+                      self._preset.a / self._preset.step_length, dt)
+        stride, stride_rate = self._stride[..., 0], self._stride[..., 1]
+        thigh = self._x_pos[:, 0]
+        self._x_amp_rate[:, 0] *= stride
+        self._x_amp_rate[:, 0] += stride_rate * thigh
+        self._x_shape_rate[:, 0] *= stride
+        thigh *= stride
 
     def _attitude_rows(self, attitude: object) -> FloatArray:
         """Per-row attitude (batch, 3) [rad], checked before anything changes."""
@@ -290,9 +324,24 @@ class Locomotion:
 
     @property
     def feed(self) -> FloatArray:
-        """Vestibular feedback per leg [rad] of the last step (Eq. 12), (batch, n_legs)."""
-        feed: FloatArray = np.matmul(self._x_att[:, None, :], self._weights)[:, 0]
+        """Additive vestibular feedback (pitch and roll) per leg [rad] of the last step
+        (Eq. 12), (batch, n_legs)."""
+        feed: FloatArray = np.matmul(self._x_att[:, None, :2], self._weights)[:, 0]
         return feed
+
+    @property
+    def yaw_error(self) -> FloatArray:
+        """Yaw minus the commanded heading [rad], wrapped to [−π, π], of the last step with
+        an attitude (0 without one), (batch,)."""
+        out: FloatArray = self._x_att[:, 2].copy()
+        return out
+
+    @property
+    def stride(self) -> FloatArray:
+        """Yaw stride factor s_i per leg of the last step, in [−1, 1] (1: the gait's own
+        stride; :mod:`controllers.feedback`), (batch, n_legs)."""
+        out: FloatArray = self._stride[..., 0].copy()
+        return out
 
     @property
     def support(self) -> npt.NDArray[np.bool_]:
@@ -328,9 +377,11 @@ class Locomotion:
     def snapshot(self) -> LocomotionState:
         """Immutable state from which :meth:`restore` continues bit-exactly."""
         att, feed, cos_w = self._x_att.copy(), self._x_feed.copy(), self._cos.copy()
-        att.flags.writeable = feed.flags.writeable = cos_w.flags.writeable = False
+        stride, target = self._stride.copy(), self._stride_target.copy()
+        for arr in (att, feed, cos_w, stride, target):
+            arr.flags.writeable = False
         return LocomotionState(self._cpg.snapshot(), self._command, self._preset.name,
-                               att, feed, cos_w)
+                               att, feed, stride, target, cos_w)
 
     def restore(self, state: LocomotionState) -> None:
         """Return to a :meth:`snapshot` taken from a Locomotion of the same layout."""
@@ -344,4 +395,6 @@ class Locomotion:
         self._x_att[...] = state.attitude
         self._x_feed[...] = state.feed
         self._feed_on = bool(np.any(state.attitude))
+        self._stride[...] = state.stride
+        self._stride_target[...] = state.stride_target
         self._cos[...] = state.cos_w

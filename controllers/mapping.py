@@ -24,7 +24,8 @@ FloatArray = npt.NDArray[np.float64]
 # amplitude × shape for the position (thigh r·sin w, knee A_k·h, ankle A_a·h), the thigh
 # offset c, amplitude rate × shape (ṙ·sin w, Ȧ_k·h, Ȧ_a·h), amplitude × shape rate
 # (r·cos w·ẇ, A_k·h', A_a·h' with h' = −ḣ/2), the offset rate ċ, and the feedback angle
-# per leg; then pitch, roll, yaw error and a constant 1.
+# per leg; then pitch, roll, yaw error (carried, weightless: yaw scales the POS, AMP_RATE
+# and SHAPE_RATE thigh entries instead) and a constant 1.
 POS, OFFSET, AMP_RATE, SHAPE_RATE, OFFSET_RATE, FEED = 0, 3, 4, 7, 10, 11
 BLOCKS = 12
 ROLES = ("thigh", "knee", "ankle")
@@ -56,8 +57,9 @@ def joint_matrix(layout: RobotLayout, weights: FloatArray | None = None) -> Floa
     and the knee, where f_i is the feedback angle (Eq. 11; Eq. 13: the knee counter-
     rotates by it, positive = lift), without f for the ankle, and q_j = neutral_j for a
     hip; q̇_j = direction_j·scale_j·ṡ_ρ,i. f_i comes from the FEED block, or, when
-    ``weights`` (3, n_legs) are given (feedback gains shared by every batch row), as
-    Σ_k weights[k, i]·X[pitch, roll, yaw][k] straight from the attitude. G is
+    ``weights`` (2, n_legs) are given (feedback gains shared by every batch row), as
+    Σ_k weights[k, i]·X[pitch, roll][k] straight from the attitude (the yaw error in X
+    has no row here: yaw acts on the stride, :mod:`controllers.feedback`). G is
     (12·n_legs + 4, 2·n_joints).
     """
     n, joints = len(layout.legs), layout.joints
@@ -79,5 +81,5 @@ def joint_matrix(layout: RobotLayout, weights: FloatArray | None = None) -> Floa
         if role < 2:
             g[FEED * n + leg, j] = joint.direction
             if weights is not None:
-                g[BLOCKS * n: BLOCKS * n + 3, j] = joint.direction * weights[:, leg]
+                g[BLOCKS * n: BLOCKS * n + 2, j] = joint.direction * weights[:, leg]
     return g

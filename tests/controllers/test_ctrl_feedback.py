@@ -1,4 +1,4 @@
-"""Vestibular feedback (Eq. 11–13): signs by leg position, knee counter-rotation, heading."""
+"""Vestibular feedback (Eq. 11–13): signs by leg position, knee counter-rotation."""
 
 from __future__ import annotations
 
@@ -57,15 +57,10 @@ def test_roll_lowers_the_high_side() -> None:
     assert delta["FR_thigh"] == pytest.approx(-kr * 0.2)
 
 
-def test_yaw_is_measured_against_the_heading() -> None:
-    ky = QUADRUPED_GAITS["walk"].gains.ky
-    on_course = _standing_delta(Attitude(0.0, 0.0, 0.3), heading=0.3)
-    assert all(v == pytest.approx(0.0) for v in on_course.values())
+def test_yaw_adds_no_offset_to_a_standing_robot() -> None:
+    """Yaw acts on the stride (test_ctrl_yaw.py); standing, there is no stride to scale."""
     drifted_left = _standing_delta(Attitude(0.0, 0.0, 0.3), heading=0.0)
-    assert drifted_left["FL_thigh"] == pytest.approx(-ky * 0.3)
-    assert drifted_left["FR_thigh"] == pytest.approx(ky * 0.3)
-    across = _standing_delta(Attitude(0.0, 0.0, math.pi - 0.1), heading=-math.pi + 0.1)
-    assert across["FL_thigh"] == pytest.approx(-ky * -0.2)  # error wrapped the short way
+    assert all(v == 0.0 for v in drifted_left.values())
 
 
 def test_no_attitude_means_no_feedback() -> None:

@@ -71,8 +71,9 @@ def test_joint_matrix_holds_hips_and_counter_rotates_the_knee() -> None:
     feed_row = g[FEED * n + fl, :nj]
     assert feed_row[thigh] == 1.0
     assert feed_row[knee] == -1.0  # Eq. 13: the knee turns back by what the thigh turned
-    weights = np.arange(12.0).reshape(3, 4)  # shared gains fold into the attitude rows
+    weights = np.arange(1.0, 9.0).reshape(2, 4)  # shared gains fold into pitch, roll rows
     folded = joint_matrix(layout, weights)[BLOCKS * n: BLOCKS * n + 3, :nj]
-    assert np.array_equal(folded[:, thigh], weights[:, fl])
-    assert np.array_equal(folded[:, knee], -weights[:, fl])
+    assert np.array_equal(folded[:2, thigh], weights[:, fl])
+    assert np.array_equal(folded[:2, knee], -weights[:, fl])
+    assert not folded[2].any()  # the yaw error has no additive weight: it acts on the stride
     assert gaits_for(layout)  # the layout has presets
