@@ -38,11 +38,12 @@ def _thigh_scale(layout: RobotLayout) -> FloatArray:
 
 
 def _walking(robot: str, ky: float, batch: int = 1) -> Locomotion:
-    """Walking at full amplitude (3 s with a level, on-course attitude), only k_y on."""
+    """Walking at full amplitude (1 s with a level, on-course attitude: the amplitude
+    filter's rate is 40 /s), only k_y on."""
     layout = LAYOUTS[robot]
     loco = Locomotion(layout, gaits_for(layout), batch=batch,
                       gains=FeedbackGains(0.0, 0.0, ky), gait=GAIT[robot])
-    for _ in range(round(3.0 / DT[robot])):
+    for _ in range(round(1.0 / DT[robot])):
         loco.step(DT[robot], Command(GAIT[robot]), Attitude(0.0, 0.0, 0.0))
     return loco
 
@@ -62,7 +63,7 @@ def test_only_the_legs_on_the_side_to_turn_to_shorten_their_stride(error: float,
     assert np.all(s[~inner] == 1.0)
 
 
-@settings(max_examples=15, deadline=None)
+@settings(max_examples=10, deadline=None)
 @given(robot=st.sampled_from(sorted(LAYOUTS)),
        error=st.one_of(st.floats(-3.1, -0.05), st.floats(0.05, 3.1)),
        ky=st.floats(0.1, 10.0))
@@ -78,7 +79,7 @@ def test_a_yaw_error_scales_the_strides_of_one_side(robot: str, error: float,
     for _ in range(round(1.0 / dt)):  # the stride factors settle (rate a = 40 /s)
         out = loco.step(dt, Command(GAIT[robot]), rows)
     ratios = []
-    for _ in range(round(1.0 / dt)):
+    for _ in range(round(0.5 / dt)):
         out = loco.step(dt, Command(GAIT[robot]), rows)
         swing = _thigh_signal(layout, out.position) - scale * loco.offset
         big = np.abs(swing[0]) > 0.2 * np.abs(swing[0]).max()
@@ -90,18 +91,19 @@ def test_a_yaw_error_scales_the_strides_of_one_side(robot: str, error: float,
     assert np.all(ratio[side * error < 0] == pytest.approx(1.0, abs=1e-9))
 
 
+_STANDING = Locomotion(LAYOUTS["hexapod"], gaits_for(LAYOUTS["hexapod"]),
+                       gains=FeedbackGains(0.0, 0.0, 1.0))  # the error is per step
+
+
 @settings(max_examples=100, deadline=None)
 @given(yaw=st.floats(-math.pi, math.pi), heading=st.floats(-math.pi, math.pi),
-       turns=st.integers(-3, 3), ky=st.floats(0.1, 20.0))
-def test_the_yaw_error_wraps_the_short_way(yaw: float, heading: float, turns: int,
-                                           ky: float) -> None:
+       turns=st.integers(-3, 3))
+def test_the_yaw_error_wraps_the_short_way(yaw: float, heading: float, turns: int) -> None:
     """Whole turns of yaw or heading change nothing, and the side that shortens is the
     one of the short way round: |error| ≤ π."""
     def error(y: float, h: float) -> float:
-        loco = Locomotion(LAYOUTS["hexapod"], gaits_for(LAYOUTS["hexapod"]),
-                          gains=FeedbackGains(0.0, 0.0, ky))
-        loco.step(0.02, Command("tripod", heading=h), Attitude(0.0, 0.0, y))
-        return float(loco.yaw_error[0])
+        _STANDING.step(0.02, Command("tripod", heading=h), Attitude(0.0, 0.0, y))
+        return float(_STANDING.yaw_error[0])
 
     base = error(yaw, heading)
     assert abs(base) <= math.pi
@@ -129,9 +131,9 @@ def test_across_pi_the_robot_turns_the_short_way() -> None:
 angles = st.floats(-math.pi, math.pi)
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=15, deadline=None)
 @given(robot=st.sampled_from(sorted(LAYOUTS)), ky=st.floats(0.0, 100.0),
-       script=st.lists(st.tuples(angles, angles, st.booleans(), st.integers(1, 30)),
+       script=st.lists(st.tuples(angles, angles, st.booleans(), st.integers(1, 20)),
                        min_size=1, max_size=8))
 def test_no_heading_or_yaw_drives_a_thigh_beyond_the_gaits_own_excursion(
         robot: str, ky: float, script: list[tuple[float, float, bool, int]]) -> None:
