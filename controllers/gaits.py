@@ -10,7 +10,8 @@ under which every table reproduces the footfall sequences of the text.
 
 Values the paper does not give are chosen here and marked "chosen": μ (the tables omit
 it), the knee/ankle amplitudes of the simulation tables (Fig. 25b gives the quadruped's
-≈ 0.25 rad knee lift), the pattern filter rate, and the hexapod feedback gains (the paper
+≈ 0.25 rad knee lift), the pattern filter rate, the quadruped's k_y (Table IV's are for
+another form of the yaw term, see ``_WALK_GAINS``), and the hexapod feedback gains (the paper
 builds feedback for the quadruped only, §7; zero here, the description may set them).
 """
 
@@ -108,9 +109,16 @@ _WALK = _quad((0.0, PI / 2, PI, 3 * PI / 2))  # FL–RR–FR–RL
 _TROT = _quad((0.0, 0.0, PI, PI))  # (FL, RR)–(FR, RL); the extracted "Õ" is 0, "π̃" is π
 _GALLOP = _quad((0.0, PI, 0.0, PI))  # (FL, FR)–(RL, RR); Table VI's "π²" is π
 _KNEE_Q = 0.25  # chosen from Fig. 25b / 27b: the knee swings −2.0 → −2.25 rad
-_WALK_GAINS = FeedbackGains(0.62, 0.31, 0.16)  # Table IV
-_TROT_GAINS = FeedbackGains(0.81, 0.45, 0.12)  # Table IV (= Table V)
-_GALLOP_GAINS = FeedbackGains(0.93, 0.39, 0.28)  # Table IV (= Table V, VII)
+# k_p, k_r are Table IV's. Its k_y (0.16, 0.12, 0.28) are gains of an additive thigh offset,
+# which in the twin does not steer (controllers.feedback); here k_y is the stride form's
+# [stride fraction per rad], chosen from `gaitd bench heading --robot quadruped --ky
+# 0,0.16,2,4,8,16,32` on the twin of 2026-12-16: trot reaches a 0.5 rad heading step
+# within 0.1 rad in 5.1 s at k_y = 16; walk is slowest (12.9 s at k_y = 32: skid-steering
+# a 0.9 × 0.4 m footprint on rigid hips); that gallop barely advances (0.02 m/s) and every
+# k_y > 0 turned it away from the heading, so it has none until the twin walks it.
+_WALK_GAINS = FeedbackGains(0.62, 0.31, 32.0)  # Table IV; k_y chosen
+_TROT_GAINS = FeedbackGains(0.81, 0.45, 16.0)  # Table IV (= Table V); k_y chosen
+_GALLOP_GAINS = FeedbackGains(0.93, 0.39, 0.0)  # Table IV (= Table V, VII); k_y chosen
 
 
 def _q(name: str, source: str, lags: tuple[tuple[str, float], ...], omega: float,  # noqa: PLR0917

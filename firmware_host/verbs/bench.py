@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from calibration.paper_report import write_report
+from firmware_host.verbs import bench_heading
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -35,6 +36,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     paper.add_argument("--out", type=Path, default=Path("paper-report"), metavar="DIR",
                        help="directory for report.md and the figures (default ./paper-report)")
     paper.set_defaults(func=run)
+    bench_heading.register(tasks)
 
 
 def run(args: argparse.Namespace) -> int:

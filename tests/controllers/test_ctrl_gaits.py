@@ -46,7 +46,7 @@ def test_the_papers_numbers() -> None:
     walk, trot, gallop = (QUADRUPED_GAITS[g] for g in ("walk", "trot", "gallop"))
     assert (walk.omega, walk.thigh, walk.a) == (math.pi / 20, 1.05, 2.0)  # Table I
     assert (trot.omega, trot.thigh) == (math.pi / 22.5, 2.55)
-    assert (gallop.gains.kp, gallop.gains.kr, gallop.gains.ky) == (0.93, 0.39, 0.28)  # IV
+    assert (gallop.gains.kp, gallop.gains.kr) == (0.93, 0.39)  # IV (k_y: controllers.gaits)
     assert QUADRUPED_GAITS["trot-slope"].a == 2.4  # Table V
     assert QUADRUPED_GAITS["walk-robot"].thigh == 1.575  # Table IX
     tripod, tetrapod, wave = (HEXAPOD_GAITS[g] for g in ("tripod", "tetrapod", "wave"))
