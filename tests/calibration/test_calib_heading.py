@@ -86,6 +86,7 @@ def test_the_hexapod_reaches_a_commanded_heading_within_10_s(gait: str) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(600)  # nine short twin runs; 15 s on an idle 2-core machine
 def test_gaitd_bench_heading_quick_prints_its_table(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["bench", "heading", "--quick"]) == 0
     out = capsys.readouterr().out

@@ -14,14 +14,15 @@ from mcap.writer import Writer
 from simrun import tolerant_copy
 
 from firmware_host.cli import main
-
-# The paper tunes no feedback gains for the hexapod (its presets carry zeros), so the
-# recorded attitude would not matter; give the tripod some so that it does.
-HEXAPOD_GAINS = "\n[feedback.tripod]\nkp = 0.3\nkr = 0.3\nky = 0.1\n"
+from firmware_host.verbs.tune import with_feedback
 
 
 def _record(robot: str, path: Path) -> None:
-    config = tolerant_copy(robot, path.parent, HEXAPOD_GAINS if robot == "hexapod" else "")
+    config = tolerant_copy(robot, path.parent)
+    if robot == "hexapod":
+        # The shipped hexapod gains leave pitch and roll off, so a nudged pitch would not
+        # matter; give the tripod some so that it does (k_y as shipped).
+        config.write_text(with_feedback(config.read_text(), "tripod", 0.3, 0.3, 4.0))
     result = subprocess.run(
         [
             sys.executable,
