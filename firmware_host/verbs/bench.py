@@ -9,6 +9,7 @@ from pathlib import Path
 
 from calibration.paper_report import write_report
 from calibration.push_rough import FULL, GAITS, QUICK, push_gait, push_table
+from firmware_host.verbs import bench_heading
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -56,6 +57,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     push.add_argument("--quick", action="store_true",
                       help="three pushes on short runs: seconds, numbers indicative")
     push.set_defaults(func=run_push)
+    bench_heading.register(tasks)
 
 
 def run(args: argparse.Namespace) -> int:
