@@ -77,23 +77,25 @@ class LegModel:
         return min((math.pi - s.angle) / s.knee_gain for s in self.segments if s.knee_gain)
 
 
-def leg_model(kind: Kind, ankle_ratio: float = 0.0) -> LegModel:
-    """The twin's leg (:mod:`sim_stub.geometry`) as Eq. 7–10 see it.
+def leg_model(kind: Kind, ankle_ratio: float = 0.0, body: geometry.Body | None = None
+              ) -> LegModel:
+    """The described leg (``body``, default the shipped robot's) as Eq. 7–10 see it.
 
     ``ankle_ratio`` is k₁ = A_a / A_k of Eq. 6 (hexapod only; the quadruped has no ankle).
-    Quadruped: thigh and shank of 0.35 m; at neutral (1.2 / −2.0 rad) the thigh leans
-    0.6 rad from the vertical and the shank 0.6 rad the other way, which bending the knee
-    increases. Hexapod: coxa and femur horizontal, tibia vertical at neutral.
+    Quadruped: thigh and shank (0.35 m each shipped); at neutral (1.2 / −2.0 rad) the
+    thigh leans 0.6 rad from the vertical and the shank 0.6 rad the other way, which
+    bending the knee increases. Hexapod: coxa and femur horizontal, tibia vertical at
+    neutral.
     """
     if not (math.isfinite(ankle_ratio) and ankle_ratio >= 0.0):
         raise ValueError(f"ankle_ratio must be a finite number ≥ 0, got {ankle_ratio!r}")
     if kind == "quadruped":
         if ankle_ratio:
             raise ValueError("the quadruped has no ankle: ankle_ratio must be 0")
-        thigh, shank = geometry.QUADRUPED_SEGMENTS
+        thigh, shank = (body or geometry.QUADRUPED_BODY).segments
         return LegModel(kind, "pitch", (Segment(thigh, 0.6, 0.0), Segment(shank, 0.6, 1.0)))
     if kind == "hexapod":
-        coxa, femur, tibia = geometry.HEXAPOD_SEGMENTS
+        coxa, femur, tibia = (body or geometry.HEXAPOD_BODY).segments
         half_pi = 0.5 * math.pi
         return LegModel(kind, "yaw", (Segment(coxa, half_pi, 0.0), Segment(femur, half_pi, 1.0),
                                       Segment(tibia, 0.0, 1.0 + ankle_ratio)), ankle_ratio)

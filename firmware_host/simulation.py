@@ -14,6 +14,7 @@ from dataclasses import replace
 from types import TracebackType
 from typing import Any, Literal
 
+from firmware_host.description.body import pd_joint
 from firmware_host.description.model import BusDescription, RobotDescription
 from sim_stub.geometry import LegJoints
 from sim_stub.world import SimBus, SimJoint, WorldSpec, serve_world
@@ -79,6 +80,10 @@ def world_spec(
         n_joints=len(description.joints),
         plant=plant,
         joint_limits=tuple((j.lower, j.upper) for j in description.joints),
+        body=description.body,
+        actuator=description.servo
+        if description.servo is not None
+        else tuple((index[j.name], pd_joint(j)) for j in description.joints if j.role != "hip"),
     )
 
 

@@ -29,7 +29,7 @@ import numpy.typing as npt
 
 from drivers.lx224.protocol import CENTER_UNITS, UNIT_RAD
 from sim_stub import lx224_faults
-from sim_stub.geometry import LegJoints, build_legs
+from sim_stub.geometry import Body, LegJoints, PdJoint, Servo, build_legs
 from sim_stub.imu import SimImu
 from sim_stub.lx224_bus import SimServoBus
 from sim_stub.mit_motor import SimMitMotors, SimMotorSpec
@@ -79,6 +79,9 @@ class WorldSpec:
     n_joints: int = field(default=0)
     plant: Literal["kinematic", "mujoco"] = "kinematic"
     joint_limits: tuple[tuple[float, float], ...] = ()  # per joint [rad]; the twin needs them
+    body: Body | None = None  # the description's; None: the paper's robot of this kind
+    # the twin's actuators: the servo model, or (joint index, PD drive) per MIT joint
+    actuator: Servo | tuple[tuple[int, PdJoint], ...] | None = None
 
 
 class SimWorld:
@@ -251,7 +254,7 @@ class SimWorld:
 
 
 def _plant(spec: WorldSpec, n_joints: int) -> Plant:
-    legs = build_legs(spec.kind, spec.legs)
+    legs = build_legs(spec.kind, spec.legs, spec.body)
     if spec.plant == "kinematic":
         return KinematicPlant(legs, terrain_named(spec.terrain))
     if spec.plant != "mujoco":
@@ -260,7 +263,9 @@ def _plant(spec: WorldSpec, n_joints: int) -> Plant:
         raise ValueError(f"the mujoco plant needs limits for all {n_joints} joints, "
                          f"got {len(spec.joint_limits)}")
     limits = dict(enumerate(spec.joint_limits))
-    return TwinPlant(build_twin(spec.kind, legs, limits, n_joints, terrain=spec.terrain))
+    actuator = dict(spec.actuator) if isinstance(spec.actuator, tuple) else spec.actuator
+    return TwinPlant(build_twin(spec.kind, legs, limits, n_joints, body=spec.body,
+                                actuator=actuator, terrain=spec.terrain))
 
 
 def serve_world(spec: WorldSpec, conn: Connection) -> None:

@@ -38,6 +38,9 @@ class MotorLimits:
 
 #: Common MIT-mode motors (mit-can.md §1). AK80-6 is the V2 firmware; AK80-9 takes
 #: TMotorCANControl's 50 rad/s; Mini Cheetah is Katz's ArduPilot-documented build.
+#: Table-VIII is the paper's quadruped joint (Table VIII: 210 N·m maximum instantaneous
+#: torque; the paper names no motor), with the wider gain ranges that MIT-mode firmware
+#: of larger actuators encodes (kp 0–5000, kd 0–100).
 MODELS: Mapping[str, MotorLimits] = MappingProxyType(
     {
         "AK80-6": MotorLimits(p_max=12.5, v_max=76.0, t_max=12.0),
@@ -45,6 +48,8 @@ MODELS: Mapping[str, MotorLimits] = MappingProxyType(
         "AK10-9": MotorLimits(p_max=12.5, v_max=50.0, t_max=65.0),
         "AK70-10": MotorLimits(p_max=12.5, v_max=50.0, t_max=25.0),
         "Mini Cheetah": MotorLimits(p_max=12.5, v_max=65.0, t_max=18.0),
+        "Table-VIII": MotorLimits(p_max=12.5, v_max=20.0, t_max=210.0, kp_max=5000.0,
+                                  kd_max=100.0),
     }
 )
 

@@ -14,6 +14,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from firmware_host.description.body import motor_limits, read_body, read_servo
 from firmware_host.description.model import (
     BusDescription,
     FaultPolicy,
@@ -31,7 +32,7 @@ from firmware_host.link.errors import LinkConfigError
 
 SHIPPED_ROBOTS = ("hexapod", "quadruped")
 _ROLES = ("hip", "thigh", "knee", "ankle")
-_MIT_MODELS = ("AK80-6", "AK80-9", "AK10-9", "AK70-10", "MiniCheetah")
+_MIT_MODELS = ("AK80-6", "AK80-9", "AK10-9", "AK70-10", "MiniCheetah", "Table-VIII")
 
 
 def shipped_description_path(robot: str) -> Path:
@@ -105,6 +106,8 @@ def parse_description(text: str, file: str = "<description>") -> RobotDescriptio
         recording=_recording(root.table("recording", {})),
         source=file,
         text=text,
+        body=read_body(root, kind),
+        servo=read_servo(root, any(b.type == "lx224" for b in buses)),
     )
     root.finish()
     return description
@@ -197,11 +200,13 @@ def _joint(
     if bus.type == "lx224":
         joint = replace(joint, center_units=r.integer("center_units", 500, lo=0, hi=1000))
     else:
+        model = r.string("motor_model", "AK80-9", choices=_MIT_MODELS)
+        limits = motor_limits(model)
         joint = replace(
             joint,
-            motor_model=r.string("motor_model", "AK80-9", choices=_MIT_MODELS),
-            kp=r.number("kp", lo=0.0, hi=500.0),
-            kd=r.number("kd", lo=0.0, hi=5.0),
+            motor_model=model,
+            kp=r.number("kp", lo=0.0, hi=limits.kp_max),
+            kd=r.number("kd", lo=0.0, hi=limits.kd_max),
             zero_offset=r.number("zero_offset", 0.0, lo=-4 * math.pi, hi=4 * math.pi),
             reply_length=r.integer("reply_length", 8, lo=6, hi=8),
         )

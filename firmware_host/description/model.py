@@ -9,6 +9,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from sim_stub.geometry import Body, Servo
+
 Role = Literal["hip", "thigh", "knee", "ankle"]
 Side = Literal["left", "right"]
 Position = Literal["front", "middle", "rear"]
@@ -126,6 +128,10 @@ class RobotDescription:
     recording: RecordingDescription = field(default_factory=RecordingDescription)
     source: str = ""  # the file it came from
     text: str = ""  # the TOML text itself (stored in recordings)
+    # [geometry], [trunk], [actuator] (firmware_host.description.body); None: the paper's
+    # robot of this kind
+    body: Body | None = None
+    servo: Servo | None = None  # the LX-224HV model of a robot with serial servos
 
     def joints_on(self, bus: str) -> tuple[JointDescription, ...]:
         return tuple(j for j in self.joints if j.bus == bus)

@@ -64,14 +64,14 @@ def _scales(d: RobotDescription) -> tuple[float, float, float]:
 
 def _model(d: RobotDescription, preset: GaitPreset) -> LegModel:
     ratio = preset.ankle / preset.knee if d.kind == "hexapod" and preset.knee > 0 else 0.0
-    return leg_model(d.kind, ankle_ratio=ratio)
+    return leg_model(d.kind, ankle_ratio=ratio, body=d.body)
 
 
 def render(d: RobotDescription, step_length: float | None, clearance: float | None) -> str:
     """The tables ``gaitd calibrate amplitudes`` prints."""
     scales = _scales(d)
     gaits = gaits_for(layout_of(d))
-    lever = leg_model(d.kind).lever_arm
+    lever = leg_model(d.kind, body=d.body).lever_arm
     axis = "yaw (L = reach)" if d.kind == "hexapod" else "pitch (L = depth)"
     lines = [
         f"{d.robot_id} ({d.kind}, {d.source}): thigh axis {axis}, L = {lever:.4f} m; "

@@ -1,8 +1,10 @@
 """A compiled physics twin: the MJCF of a robot on a ground, and where its joints live.
 
 :func:`build_twin` writes the MJCF of :mod:`sim_stub.twin.robots` on a ground of
-:mod:`sim_stub.twin.ground` from the leg geometry (:func:`sim_stub.geometry.build_legs`)
-and the joint limits of the robot's layout, compiles it, and returns a :class:`TwinModel`
+:mod:`sim_stub.twin.ground` from the robot's body and actuators as its description gives
+them (:class:`sim_stub.geometry.Body`; the LX-224HV :class:`~sim_stub.geometry.Servo`, or
+a :class:`~sim_stub.geometry.PdJoint` per MIT joint), the leg geometry
+(:func:`sim_stub.geometry.build_legs`) and the joint limits of the robot's layout, compiles it, and returns a :class:`TwinModel`
 that maps the robot's joint vector (every joint of the layout, in layout order; the
 quadruped's hip joints are carried but not driven) to ``qpos`` and ``ctrl`` addresses.
 
@@ -23,6 +25,14 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from sim_stub.geometry import (
+    HEXAPOD_SERVO,
+    QUADRUPED_PD,
+    SHIPPED_BODIES,
+    Body,
+    PdJoint,
+    Servo,
+)
 from sim_stub.plant import LegGeometry
 from sim_stub.twin import robots
 from sim_stub.twin.ground import Ground, make_ground
@@ -88,12 +98,15 @@ class TwinModel:
 
 def build_twin(kind: Kind, legs: tuple[LegGeometry, ...],
                limits: Mapping[int, tuple[float, float]], n_joints: int, *,
+               body: Body | None = None, actuator: Servo | Mapping[int, PdJoint] | None = None,
                terrain: str = "flat", seed: int = 0) -> TwinModel:
     """Compile the twin of ``kind`` with ``legs`` on ``terrain`` (flat, slope, rough).
 
     ``limits`` maps each driven joint's index in the joint vector to its (lower, upper)
-    range [rad]; ``n_joints`` is the joint vector's length; ``seed`` draws the rough
-    ground (it changes nothing else).
+    range [rad]; ``n_joints`` is the joint vector's length; ``body`` and ``actuator``
+    (hexapod: one :class:`Servo` model; quadruped: a :class:`PdJoint` per driven joint
+    index) are the description's, by default the shipped robot's; ``seed`` draws the
+    rough ground (it changes nothing else).
     """
     if kind not in ("hexapod", "quadruped"):
         raise ValueError(f"unknown robot kind {kind!r}; known: hexapod, quadruped")
@@ -104,6 +117,15 @@ def build_twin(kind: Kind, legs: tuple[LegGeometry, ...],
     if missing or len(set(driven)) != len(driven) or max(driven) >= n_joints:
         raise ValueError(f"driven joints {driven} need distinct indices below {n_joints} "
                          f"and limits; missing limits for {missing}")
+    body = body or SHIPPED_BODIES[kind]
+    if kind == "hexapod":
+        servo = HEXAPOD_SERVO if actuator is None else actuator
+        if not isinstance(servo, Servo):
+            raise ValueError("the hexapod's actuator is one Servo model")
+    else:
+        drives = {i: QUADRUPED_PD for i in driven} if actuator is None else actuator
+        if not isinstance(drives, Mapping) or any(i not in drives for i in driven):
+            raise ValueError(f"the quadruped needs a PdJoint for every driven joint {driven}")
     ground = make_ground(terrain, seed, ROUGH_RELIEF[kind])
     root = ET.Element("mujoco", model=f"gaitd-{kind}")
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
@@ -114,10 +136,10 @@ def build_twin(kind: Kind, legs: tuple[LegGeometry, ...],
     ET.SubElement(world, "light", pos="0 0 3", dir="0 0 -1", directional="true")
     ground.add_to(asset, world)
     if kind == "hexapod":
-        robots.hexagon_mesh(asset)
-        robots.hexapod(world, actuators, legs, limits, robots.ServoDrive())
+        robots.hexagon_mesh(asset, body)
+        robots.hexapod(world, actuators, legs, limits, body, servo)
     else:
-        robots.quadruped(world, actuators, legs, limits, robots.PdDrive())
+        robots.quadruped(world, actuators, legs, limits, body, drives)
     ET.indent(root)
     xml = ET.tostring(root, encoding="unicode")
     model = mujoco.MjModel.from_xml_string(xml)

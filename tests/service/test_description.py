@@ -129,7 +129,7 @@ def test_broken_description_names_key_and_allowed_values(
 
 
 def test_quadruped_specific_fields_are_checked() -> None:
-    broken = _first(QUADRUPED, 'motor_model = "AK80-9"', 'motor_model = "AK99"')
+    broken = _first(QUADRUPED, 'motor_model = "Table-VIII"', 'motor_model = "AK99"')
     with pytest.raises(ConfigError, match=r"joints\[0\]\.motor_model.*AK80-6, AK80-9"):
         parse_description(broken, "q.toml")
     broken = _first(QUADRUPED, "reply_length = 8", "reply_length = 7")

@@ -13,7 +13,7 @@ from sim_stub.plant import foot_position
 from sim_stub.terrain import SlopeDevice
 from sim_stub.twin.ground import make_ground
 from sim_stub.twin.model import ROUGH_RELIEF, TwinModel, attitude, build_twin, fallen
-from sim_stub.twin.robots import PdDrive, ServoDrive
+from sim_stub.geometry import HEXAPOD_SERVO, QUADRUPED_PD
 
 ROBOTS = ("hexapod", "quadruped")
 
@@ -75,7 +75,7 @@ def test_hexapod_servos_give_at_most_stall_torque_and_speed() -> None:
         mujoco.mj_step(m, d)
         force.append(d.actuator_force[a])
         speed.append(d.qvel[dof])
-    drive = ServoDrive()
+    drive = HEXAPOD_SERVO
     assert max(np.abs(force)) <= drive.stall_torque * 1.001
     assert max(np.abs(force)) > 0.95 * drive.stall_torque  # the step saturates it
     assert 0.8 * drive.no_load_speed < max(speed) <= drive.no_load_speed * 1.01
@@ -94,7 +94,7 @@ def test_quadruped_pd_drives_are_torque_limited() -> None:
     for _ in range(50):
         mujoco.mj_step(m, d)
         peak = max(peak, abs(d.actuator_force[a]))
-    assert peak == pytest.approx(PdDrive().torque_limit)
+    assert peak == pytest.approx(QUADRUPED_PD.torque_limit)
     assert m.body_subtreemass[m.body("trunk").id] == pytest.approx(50.0)  # Table VIII
 
 
