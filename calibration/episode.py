@@ -13,22 +13,23 @@ Every individual starts at rest on the ground in the gait's stand pose, at the o
 facing +x, walking the gait from the first tick (its amplitudes rise through the CPG
 filters of Eq. 1). With ``feedback`` the controller gets each twin's attitude (Eq. 11–13);
 ``gains`` arrays of shape (batch,) give each individual its own k_p, k_r, k_y, and None
-uses the preset's gains. There is no wall clock and no randomness besides ``seed``, which
-draws the rough ground (and changes nothing on flat or slope ground), so a call is
-deterministic. ``controller`` "matsuoka" runs the baseline of :mod:`controllers.matsuoka`
-(§5.4) in place of GD-CPG, with the same frequency, amplitude and phase targets; it has no
-vestibular feedback (it ignores the attitude), so ``gains`` must be None.
+uses the shipped description's gains (:func:`shipped_gaits`). There is no wall clock and
+no randomness besides ``seed``, which draws the rough ground (and changes nothing on
+flat or slope ground), so a call is deterministic. ``controller`` "matsuoka" runs the
+baseline of :mod:`controllers.matsuoka` (§5.4) in place of GD-CPG, with the same
+frequency, amplitude and phase targets; it has no vestibular feedback (it ignores the
+attitude), so ``gains`` must be None.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
 
-from controllers.gaits import gaits_for
+from controllers.gaits import GaitPreset, gaits_for
 from controllers.layout import RobotLayout, hexapod_layout, quadruped_layout
 from controllers.locomotion import Command, FeedbackGains, Locomotion
 from controllers.matsuoka import Matsuoka
@@ -40,6 +41,20 @@ FloatArray = npt.NDArray[np.float64]
 Robot = Literal["hexapod", "quadruped"]
 
 CONTROL_RATE_HZ: dict[str, float] = {"hexapod": 50.0, "quadruped": 250.0}
+
+# The shipped quadruped description's [feedback.GAIT] tables, the gains `gaitd tune` found
+# in the twin (the command that produced each is beside it there); a test pins the two
+# together. A gait not listed keeps its preset's Table IV / V / VII gains.
+SHIPPED_FEEDBACK: dict[str, dict[str, FeedbackGains]] = {"hexapod": {}, "quadruped": {}}
+
+
+def shipped_gaits(robot: Robot) -> dict[str, GaitPreset]:
+    """The presets of ``robot`` with the shipped description's feedback gains, as the
+    service builds them (:func:`firmware_host.app.build_locomotion`)."""
+    gaits = gaits_for(layout_of(robot))
+    for gait, gains in SHIPPED_FEEDBACK[robot].items():
+        gaits[gait] = replace(gaits[gait], gains=gains)
+    return gaits
 
 
 @dataclass(frozen=True)
@@ -109,7 +124,7 @@ def run_episodes(robot: Robot, gait: str, gains: FeedbackGains | None, batch: in
     if not ticks > 0:
         raise ValueError(f"duration must cover at least one control tick (1/{rate:g} s), "
                          f"got {duration!r}")
-    gaits = gaits_for(layout)
+    gaits = shipped_gaits(robot)
     loco: Locomotion | Matsuoka = (
         Matsuoka(layout, gaits, batch, gait=gait) if controller == "matsuoka"
         else Locomotion(layout, gaits, batch=batch, gains=gains, gait=gait))

@@ -26,10 +26,9 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
-from calibration.episode import CONTROL_RATE_HZ, Robot, layout_of, twin_of
+from calibration.episode import CONTROL_RATE_HZ, Robot, layout_of, shipped_gaits, twin_of
 from calibration.fitness import fitness
 from controllers.feedback import FeedbackGains
-from controllers.gaits import gaits_for
 from controllers.layout import RobotLayout
 from controllers.locomotion import Command, Locomotion
 from controllers.matsuoka import Matsuoka
@@ -105,14 +104,15 @@ def simulate(robot: Robot, schedule: Sequence[tuple[str, float]], *,
              batch: int = 1, feedback: bool = True, terrain: str = "flat") -> Run:
     """Walk ``schedule`` = [(gait, seconds), …] in the twin without stopping between gaits.
 
-    ``gains`` as in :class:`controllers.locomotion.Locomotion` (None: the presets' own);
+    ``gains`` as in :class:`controllers.locomotion.Locomotion` (None: the shipped
+    description's, :func:`calibration.episode.shipped_gaits`);
     ``feedback`` False gives the controller no attitude (GD-CPG without vestibular
     feedback). The robot starts at rest in the first gait's stand pose at the origin.
     """
     if not schedule:
         raise ValueError("schedule must name at least one (gait, seconds) segment")
     layout = layout_of(robot)
-    gaits = gaits_for(layout)
+    gaits = shipped_gaits(robot)
     first = schedule[0][0]
     ctrl: Locomotion | Matsuoka = (
         Matsuoka(layout, gaits, batch, gait=first) if controller == "matsuoka"
@@ -156,7 +156,7 @@ def simulate(robot: Robot, schedule: Sequence[tuple[str, float]], *,
 # ---------------------------------------------------------------------- measures
 def period_of(robot: Robot, gait: str) -> float:
     """Gait cycle [s] of a preset at speed 1."""
-    return 1.0 / gaits_for(layout_of(robot))[gait].frequency_hz
+    return 1.0 / shipped_gaits(robot)[gait].frequency_hz
 
 
 def footfalls(run: Run, period: float, row: int = 0) -> list[frozenset[str]]:
@@ -309,7 +309,8 @@ class Switch:
 
 def transition_run(seconds: float, feedback: bool) -> tuple[Run, list[Switch]]:
     """Walk → trot → gallop, ``seconds`` each (§5.1.1): GD-CPG without feedback as the
-    paper runs it, or with ``feedback`` the RG-CPG with each preset's Table IV gains."""
+    paper runs it, or with ``feedback`` the RG-CPG with the shipped gains (tuned, else
+    Table IV)."""
     order = ("walk", "trot", "gallop")
     run = simulate("quadruped", [(g, seconds) for g in order], feedback=feedback)
     switches = []
@@ -352,12 +353,12 @@ def slope_device_x() -> tuple[float, float, float, float]:
 
 
 def slope_runs(seconds: float) -> dict[str, tuple[Run, list[SlopeCrossing]]]:
-    """Trot and gallop of Table V over the slope device: row 0 RG-CPG (Table V gains),
-    row 1 the same with the feedback gains at zero (GD-CPG)."""
+    """Trot and gallop of Table V over the slope device: row 0 RG-CPG (shipped gains:
+    tuned, else Table V), row 1 the same with the feedback gains at zero (GD-CPG)."""
     out = {}
     a, b, c, d = slope_device_x()
     for gait in ("trot-slope", "gallop-slope"):
-        preset = gaits_for(layout_of("quadruped"))[gait].gains
+        preset = shipped_gaits("quadruped")[gait].gains
         gains = FeedbackGains(np.array([float(preset.kp), 0.0]),
                               np.array([float(preset.kr), 0.0]),
                               np.array([float(preset.ky), 0.0]))

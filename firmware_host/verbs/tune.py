@@ -35,11 +35,11 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
             "Differential evolution as the paper's §4.2 (Eq. 14-17; F = 3.0, CR = 0.9) over "
             f"the vestibular feedback gains k_p, k_r, k_y in [{low:g}, {high:g}], each "
             "generation one batched run of the whole population in the MuJoCo twin on flat "
-            "ground, scored by the fitness of Eq. 18-21 (mean speed x attitude factors; a "
-            "fall scores -inf). Writes the shipped description with the best gains as "
-            "[feedback.GAIT] to --out, the per-generation history beside it (.history.csv) "
-            "and its plot (.history.png, the paper's Fig. 16). Progress goes to stderr. "
-            "Exit 0 on success, 2 on bad arguments."
+            "ground (or --terrain slope), scored by the fitness of Eq. 18-21 (mean speed x "
+            "attitude factors; a fall scores -inf). Writes the shipped description with the "
+            "best gains as [feedback.GAIT] to --out, the per-generation history beside it "
+            "(.history.csv) and its plot (.history.png, the paper's Fig. 16). Progress goes "
+            "to stderr. Exit 0 on success, 2 on bad arguments."
         ),
     )
     parser.add_argument("--robot", choices=SHIPPED_ROBOTS, required=True, help="shipped robot")
@@ -51,6 +51,9 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     parser.add_argument("--episode", type=float, default=EPISODE_S, metavar="S",
                         help=f"seconds per evaluation episode (default {EPISODE_S:g})")
     parser.add_argument("--seed", type=int, default=0, help="seed of DE and episodes (default 0)")
+    parser.add_argument("--terrain", choices=("flat", "slope"), default="flat",
+                        help="ground of the episodes: flat, or the slope device of §5.3 "
+                             "(default flat)")
     parser.add_argument("--out", type=Path, metavar="FILE",
                         help="description to write (default ./ROBOT-GAIT-tuned.toml)")
     parser.set_defaults(func=run)
@@ -147,7 +150,7 @@ def run(args: argparse.Namespace) -> int:
     progress = Progress(f"tune {args.robot}/{args.gait}", args.generations, sys.stderr)
     result = tune(args.robot, args.gait, generations=args.generations,
                   population=args.population, episode=args.episode, seed=args.seed,
-                  on_generation=progress)
+                  terrain=args.terrain, on_generation=progress)
     try:
         files = write_outputs(result, out)
     except (ConfigError, OSError) as err:

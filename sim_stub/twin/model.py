@@ -2,11 +2,12 @@
 
 :func:`build_twin` writes the MJCF of :mod:`sim_stub.twin.robots` on a ground of
 :mod:`sim_stub.twin.ground` from the robot's body and actuators as its description gives
-them (:class:`sim_stub.geometry.Body`; the LX-224HV :class:`~sim_stub.geometry.Servo`, or
-a :class:`~sim_stub.geometry.PdJoint` per MIT joint), the leg geometry
-(:func:`sim_stub.geometry.build_legs`) and the joint limits of the robot's layout, compiles it, and returns a :class:`TwinModel`
-that maps the robot's joint vector (every joint of the layout, in layout order; the
-quadruped's hip joints are carried but not driven) to ``qpos`` and ``ctrl`` addresses.
+them (:class:`sim_stub.geometry.Body`; the LX-224HV :class:`~sim_stub.geometry.Servo`,
+or a :class:`~sim_stub.geometry.PdJoint` per MIT joint), the leg geometry
+(:func:`sim_stub.geometry.build_legs`) and the joint limits of the robot's layout,
+compiles it, and returns a :class:`TwinModel` that maps the robot's joint vector (every
+joint of the layout, in layout order; the quadruped's hip joints are carried but not
+driven) to ``qpos`` and ``ctrl`` addresses.
 
 Physics: 2 ms steps with the ``implicitfast`` integrator; gravity −9.81 m/s² along z.
 Attitude follows :mod:`sim_stub.plant`: x forward, y left, z up, Z-Y-X Euler angles with
@@ -118,14 +119,12 @@ def build_twin(kind: Kind, legs: tuple[LegGeometry, ...],
         raise ValueError(f"driven joints {driven} need distinct indices below {n_joints} "
                          f"and limits; missing limits for {missing}")
     body = body or SHIPPED_BODIES[kind]
-    if kind == "hexapod":
-        servo = HEXAPOD_SERVO if actuator is None else actuator
-        if not isinstance(servo, Servo):
-            raise ValueError("the hexapod's actuator is one Servo model")
-    else:
-        drives = {i: QUADRUPED_PD for i in driven} if actuator is None else actuator
-        if not isinstance(drives, Mapping) or any(i not in drives for i in driven):
-            raise ValueError(f"the quadruped needs a PdJoint for every driven joint {driven}")
+    servo = HEXAPOD_SERVO if actuator is None else actuator
+    drives = dict.fromkeys(driven, QUADRUPED_PD) if actuator is None else actuator
+    if kind == "hexapod" and not isinstance(servo, Servo):
+        raise ValueError("the hexapod's actuator is one Servo model")
+    if kind == "quadruped" and (isinstance(drives, Servo) or any(i not in drives for i in driven)):
+        raise ValueError(f"the quadruped needs a PdJoint for every driven joint {driven}")
     ground = make_ground(terrain, seed, ROUGH_RELIEF[kind])
     root = ET.Element("mujoco", model=f"gaitd-{kind}")
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
@@ -135,11 +134,11 @@ def build_twin(kind: Kind, legs: tuple[LegGeometry, ...],
     actuators = ET.SubElement(root, "actuator")
     ET.SubElement(world, "light", pos="0 0 3", dir="0 0 -1", directional="true")
     ground.add_to(asset, world)
-    if kind == "hexapod":
+    if isinstance(servo, Servo):
         robots.hexagon_mesh(asset, body)
-        robots.hexapod(world, actuators, legs, limits, body, servo)
-    else:
-        robots.quadruped(world, actuators, legs, limits, body, drives)
+        robots.hexapod(world, actuators, legs, limits, body=body, servo=servo)
+    elif not isinstance(drives, Servo):
+        robots.quadruped(world, actuators, legs, limits, body=body, drives=drives)
     ET.indent(root)
     xml = ET.tostring(root, encoding="unicode")
     model = mujoco.MjModel.from_xml_string(xml)

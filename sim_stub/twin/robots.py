@@ -73,7 +73,8 @@ def _hinge(body: ET.Element, name: str, axis: tuple[float, float, float], *,
 
 
 def hexapod(world: ET.Element, actuators: ET.Element, legs: tuple[LegGeometry, ...],
-            limits: Mapping[int, tuple[float, float]], body: Body, servo: Servo) -> ET.Element:
+            limits: Mapping[int, tuple[float, float]], *, body: Body, servo: Servo
+            ) -> ET.Element:
     """Add the hexapod to ``world`` (and its servos to ``actuators``); return the trunk."""
     coxa_len, femur_len, tibia_len = body.segments
     foot_r = body.foot_radius
@@ -139,7 +140,7 @@ def hexagon_mesh(asset: ET.Element, body: Body) -> None:
 
 
 def quadruped(world: ET.Element, actuators: ET.Element, legs: tuple[LegGeometry, ...],
-              limits: Mapping[int, tuple[float, float]], body: Body,
+              limits: Mapping[int, tuple[float, float]], *, body: Body,
               drives: Mapping[int, PdJoint]) -> ET.Element:
     """Add the quadruped to ``world`` (and a PD actuator per driven joint, ``drives`` by
     joint-vector index); return the trunk."""

@@ -123,7 +123,7 @@ def test_gaitd_calibrate_amplitudes_prints_strides_clearances_and_designs(
     out = capsys.readouterr().out
     walk = next(line for line in out.splitlines() if line.startswith("walk "))
     # R = 1.05 × 0.0952 = 0.1000 rad → S = 4·L·sin(0.1) = 0.2306 m, at 0.5 Hz 0.1153 m/s.
-    assert walk.split()[4:8] == ["0.1000", "0.2306", "0.1153", "0.2500"]
+    assert walk.split()[4:8] == ["0.1000", "0.2306", "0.1153", "0.0948"]
     assert main(["calibrate", "amplitudes", "--config", str(shipped_description_path("hexapod")),
                  "--step-length", "0.1", "--clearance", "0.03"]) == 0
     out = capsys.readouterr().out
@@ -145,3 +145,15 @@ def test_gaitd_calibrate_amplitudes_refuses_bad_requests(
         argv: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["calibrate", "amplitudes", *argv]) == 2
     assert message in capsys.readouterr().err
+
+
+def test_the_quadruped_knee_amplitudes_are_eq_10_for_the_chosen_clearances() -> None:
+    """Issue 12: A_k is designed (Eq. 10) for H = 0.02 m on flat ground, 0.03 m on the
+    slope device, on the shipped leg; the physical robot's presets keep Fig. 25b's 0.25."""
+    quad = leg_model("quadruped")
+    for name, preset in QUADRUPED_GAITS.items():
+        clearance = {"trot-slope": 0.03, "gallop-slope": 0.03}.get(name, 0.02)
+        if name.endswith("-robot"):
+            assert preset.knee == 0.25
+        else:
+            assert preset.knee == pytest.approx(knee_amplitude(quad, clearance), abs=1e-4)

@@ -100,7 +100,8 @@ def test_the_quadruped_stands_on_its_described_motors() -> None:
      "trunk", "required key is missing"),
     (lambda t: t + "\n[actuator]\nvoltage = 11.1\n", "actuator",
      "an MIT joint's actuator is its motor_model, kp and kd"),
-    (lambda t: _edit(t, 'motor_model = "Table-VIII"\nkp = 2000.0', 'motor_model = "AK80-9"\nkp = 2000.0'),
+    (lambda t: _edit(t, 'motor_model = "Table-VIII"\nkp = 2000.0',
+                     'motor_model = "AK80-9"\nkp = 2000.0'),
      "joints[0].kp", "outside the allowed range [0.0, 500.0]"),
 ])
 def test_a_broken_body_names_the_key_and_changes_nothing(edit, key, words) -> None:  # type: ignore[no-untyped-def]
@@ -109,7 +110,7 @@ def test_a_broken_body_names_the_key_and_changes_nothing(edit, key, words) -> No
         parse_description(edit(QUADRUPED), "my_robot.toml")
     assert info.value.key == key, str(info.value)
     assert words in str(info.value)
-    assert QUADRUPED == before and parse_description(QUADRUPED).body == SHIPPED_BODIES["quadruped"]
+    assert before == QUADRUPED and parse_description(QUADRUPED).body == SHIPPED_BODIES["quadruped"]
 
 
 def test_a_hexapod_servo_table_is_checked() -> None:

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from calibration.episode import layout_of, twin_of
+from sim_stub.geometry import HEXAPOD_SERVO, QUADRUPED_PD
 from sim_stub.plant import foot_position
 from sim_stub.terrain import SlopeDevice
 from sim_stub.twin.ground import make_ground
 from sim_stub.twin.model import ROUGH_RELIEF, TwinModel, attitude, build_twin, fallen
-from sim_stub.geometry import HEXAPOD_SERVO, QUADRUPED_PD
 
 ROBOTS = ("hexapod", "quadruped")
 
