@@ -134,10 +134,10 @@ def build_twin(kind: Kind, legs: tuple[LegGeometry, ...],
     actuators = ET.SubElement(root, "actuator")
     ET.SubElement(world, "light", pos="0 0 3", dir="0 0 -1", directional="true")
     ground.add_to(asset, world)
-    if isinstance(servo, Servo):
+    if kind == "hexapod" and isinstance(servo, Servo):
         robots.hexagon_mesh(asset, body)
         robots.hexapod(world, actuators, legs, limits, body=body, servo=servo)
-    elif not isinstance(drives, Servo):
+    elif kind == "quadruped" and not isinstance(drives, Servo):
         robots.quadruped(world, actuators, legs, limits, body=body, drives=drives)
     ET.indent(root)
     xml = ET.tostring(root, encoding="unicode")
