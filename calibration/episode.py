@@ -45,7 +45,10 @@ CONTROL_RATE_HZ: dict[str, float] = {"hexapod": 50.0, "quadruped": 250.0}
 # The shipped quadruped description's [feedback.GAIT] tables, the gains `gaitd tune` found
 # in the twin (the command that produced each is beside it there); a test pins the two
 # together. A gait not listed keeps its preset's Table IV / V / VII gains.
-SHIPPED_FEEDBACK: dict[str, dict[str, FeedbackGains]] = {"hexapod": {}, "quadruped": {}}
+SHIPPED_FEEDBACK: dict[str, dict[str, FeedbackGains]] = {
+    "hexapod": {},
+    "quadruped": {"walk-rg": FeedbackGains(1.4191, 6.5579, 0.1961)},
+}
 
 
 def shipped_gaits(robot: Robot) -> dict[str, GaitPreset]:

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from calibration.tuning import gains_objective, history_csv, tune
+from calibration.tuning import BOUNDS, gains_objective, history_csv, tune
 from firmware_host.cli import main
 from firmware_host.description.load import parse_description, shipped_description_path
 from firmware_host.verbs.tune import with_feedback
@@ -21,7 +21,7 @@ def test_a_short_run_improves_on_its_initial_population() -> None:
     assert len(result.history) == 4 and result.de.evaluations == 24
     assert last.mean > first.mean and last.best >= first.best
     assert (result.kp, result.kr, result.ky) == last.best_x
-    assert all(0.0 <= v <= 1.5 for v in last.best_x)
+    assert all(lo <= v <= hi for v, (lo, hi) in zip(last.best_x, BOUNDS, strict=True))
     assert result.fitness == last.best and math.isfinite(result.fitness)
 
 

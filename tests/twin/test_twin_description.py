@@ -8,7 +8,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from calibration.episode import layout_of, twin_of
+from calibration.episode import SHIPPED_FEEDBACK, layout_of, shipped_gaits, twin_of
+from controllers.gaits import gaits_for
+from controllers.locomotion import FeedbackGains
 from firmware_host.app import layout_of as described_layout
 from firmware_host.description.load import parse_description, shipped_description_path
 from firmware_host.description.reader import ConfigError
@@ -129,3 +131,15 @@ def test_without_body_tables_a_description_gets_the_papers_robot() -> None:
     model = _twin_plant(bare).twin.model
     assert model.body_subtreemass[model.body("trunk").id] == pytest.approx(50.0)
     assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, "FL_knee") >= 0
+
+
+def test_the_experiments_use_the_shipped_descriptions_feedback_gains() -> None:
+    """`gaitd bench paper` and `gaitd tune` name the robot; the RG-CPG gains they walk with
+    are the shipped quadruped description's [feedback] tables (the presets' where it has
+    none), exactly as the service builds its controller."""
+    description = parse_description(QUADRUPED)
+    described = {gait: FeedbackGains(g.kp, g.kr, g.ky) for gait, g in description.feedback}
+    assert described == SHIPPED_FEEDBACK["quadruped"]
+    presets = gaits_for(layout_of("quadruped"))
+    for name, preset in shipped_gaits("quadruped").items():
+        assert preset.gains == described.get(name, presets[name].gains), name
