@@ -10,9 +10,12 @@ from drivers.mit_can.models import MODELS, MotorJoint, MotorLimits, limits_for
 
 
 def test_the_table_has_the_issue_models() -> None:
-    assert set(MODELS) == {"AK80-6", "AK80-9", "AK10-9", "AK70-10", "Mini Cheetah"}
+    assert set(MODELS) == {"AK80-6", "AK80-9", "AK10-9", "AK70-10", "Mini Cheetah", "Table-VIII"}
     assert limits_for("AK10-9").t_max == 65.0
-    assert all(m.kp_max == 500 and m.kd_max == 5 and m.p_max == 12.5 for m in MODELS.values())
+    assert all(m.kp_max == 500 and m.kd_max == 5 and m.p_max == 12.5
+               for name, m in MODELS.items() if name != "Table-VIII")
+    paper = limits_for("Table-VIII")  # the paper's 210 N·m joint (Table VIII)
+    assert (paper.t_max, paper.kp_max, paper.kd_max) == (210.0, 5000.0, 100.0)
 
 
 def test_unknown_model_lists_the_allowed_ones() -> None:
