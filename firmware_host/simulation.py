@@ -29,6 +29,7 @@ from types import TracebackType
 from typing import Any, Literal
 
 from firmware_host.childproc import start_detached
+from firmware_host.description.body import pd_joint
 from firmware_host.description.model import BusDescription, RobotDescription
 from firmware_host.hardware import Pose
 from firmware_host.realtime import priority_of
@@ -97,6 +98,10 @@ def world_spec(
         n_joints=len(description.joints),
         plant=plant,
         joint_limits=tuple((j.lower, j.upper) for j in description.joints),
+        body=description.body,
+        actuator=description.servo
+        if description.servo is not None
+        else tuple((index[j.name], pd_joint(j)) for j in description.joints if j.role != "hip"),
     )
 
 

@@ -17,6 +17,7 @@ from typing import Any
 from controllers.layout import POSITIONS, ROLES, SIDES
 from drivers.lx224.wire import MAX_SERVO_ID
 from drivers.mit_can.models import MAX_CAN_ID, MIN_CAN_ID, MODELS
+from firmware_host.description.body import motor_limits, read_body, read_servo
 from firmware_host.description.model import (
     BusDescription,
     FaultPolicy,
@@ -108,6 +109,8 @@ def parse_description(text: str, file: str = "<description>") -> RobotDescriptio
         recording=_recording(root.table("recording", {})),
         source=file,
         text=text,
+        body=read_body(root, kind),
+        servo=read_servo(root, any(b.type == "lx224" for b in buses)),
     )
     root.finish()
     return description
@@ -200,11 +203,13 @@ def _joint(
     if bus.type == "lx224":
         joint = replace(joint, center_units=r.integer("center_units", 500, lo=0, hi=1000))
     else:
+        model = r.string("motor_model", "AK80-9", choices=tuple(MODELS))
+        limits = motor_limits(model)
         joint = replace(
             joint,
-            motor_model=r.string("motor_model", "AK80-9", choices=tuple(MODELS)),
-            kp=r.number("kp", lo=0.0, hi=500.0),
-            kd=r.number("kd", lo=0.0, hi=5.0),
+            motor_model=model,
+            kp=r.number("kp", lo=0.0, hi=limits.kp_max),
+            kd=r.number("kd", lo=0.0, hi=limits.kd_max),
             zero_offset=r.number("zero_offset", 0.0, lo=-4 * math.pi, hi=4 * math.pi),
             reply_length=r.integer("reply_length", 8, lo=6, hi=8),
         )

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from controllers.layout import Position, Role, Side
+from sim_stub.geometry import Body, Servo
 
 BusType = Literal["lx224", "mit_can"]
 EstopAction = Literal["hold", "unload"]
@@ -127,6 +128,10 @@ class RobotDescription:
     recording: RecordingDescription = field(default_factory=RecordingDescription)
     source: str = ""  # the file it came from
     text: str = ""  # the TOML text itself (stored in recordings)
+    # [geometry], [trunk], [actuator] (firmware_host.description.body); None: the paper's
+    # robot of this kind
+    body: Body | None = None
+    servo: Servo | None = None  # the LX-224HV model of a robot with serial servos
 
     def joints_on(self, bus: str) -> tuple[JointDescription, ...]:
         return tuple(j for j in self.joints if j.bus == bus)
