@@ -3,7 +3,7 @@
 MIT CAN: the quadruped's 12 motors on 4 buses (one per leg, 3 motors each), python-can
 ``virtual`` buses, the simulated motors of ``sim_stub.mit_motor`` on the other end.
 
-- **burst** is the driver as the loop uses it (DESIGN §2): per bus ``collect`` (drain and
+- **burst** is the driver as the loop uses it (docs/design.md §2): per bus ``collect`` (drain and
   route the replies to the previous tick's commands) then ``send`` (one command per motor).
   Timed per tick over all 4 buses, as CPU time of the control thread and as wall time;
   the simulated motors run untimed between ticks (``SimMitMotors.step``).

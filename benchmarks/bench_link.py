@@ -1,7 +1,7 @@
 """The Zenoh link on loopback: command round trip and telemetry cost per tick (issue 6).
 
 A robot process runs :class:`RobotLink` in a 250 Hz deadline loop
-(:class:`firmware_host.clock.DeadlineClock`) the way the service does (DESIGN §2): poll
+(:class:`firmware_host.clock.DeadlineClock`) the way the service does (docs/design.md §2): poll
 commands and ACK them (stage 2), then publish (stage 6) joints / imu / cpg / loop at their
 default rates (25 / 25 / 25 / 5 Hz) with payloads the size of the hexapod's (18 joints,
 6 legs, built from numpy arrays as the service holds them) and ``status`` every tick. This

@@ -1,6 +1,6 @@
 """LX-224HV bus driver: position sweeps and cycles against the wire ceiling and a lock-step loop.
 
-For 18 servos on 1, 2 and 3 buses at 115200 baud (issues 3 and 11, reference §5), two
+For 18 servos on 1, 2 and 3 buses at 115200 baud (issues 3 and 11, docs/ref/lx224hv.md §5), two
 cycles, each run two ways on the same simulated buses:
 
 - ``stream``: every servo's MOVE_TIME_WRITE plus one position read per bus per cycle;

@@ -25,7 +25,7 @@ neutral pose, measured positive in the direction the knee lifts; the values come
 :mod:`sim_stub.geometry` and the conventions of :func:`sim_stub.plant.foot_position`.
 
 Lengths in metres, angles in radians. CPG units are joint radians divided by the joint's
-``scale`` (DESIGN §3).
+``scale`` (docs/design.md §3).
 """
 
 from __future__ import annotations

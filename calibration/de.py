@@ -1,7 +1,7 @@
 """Differential evolution as the paper writes it (§4.2.1, Eq. 14–17; Storn and Price [51]).
 
 Maximises a batched objective ``f(X) -> (N,)`` over a box ``[lower, upper]`` of
-dimension d. One generation is one objective call on the whole population (DESIGN §3):
+dimension d. One generation is one objective call on the whole population (docs/design.md §3):
 
     Eq. 14  x_ij(0) = rand_ij(0, 1)·(x_j^U − x_j^L) + x_j^L                       (init)
     Eq. 15  h_ij = x_{p1 j} + F·(x_{p2 j} − x_{p3 j}),  i, p1, p2, p3 all distinct (mutation)

@@ -1,7 +1,7 @@
 """Tuning the vestibular feedback gains k_p, k_r, k_y with DE in the twin (§4.2, §5.2).
 
 Each DE generation is one call of :func:`calibration.episode.run_episodes` with the whole
-population as the batch (one individual's gains per row, DESIGN §3); its fitness is
+population as the batch (one individual's gains per row, docs/design.md §3); its fitness is
 Eq. 18–21 (:mod:`calibration.fitness`). Every evaluation uses the same episode seed, so
 the landscape DE sees is deterministic and Eq. 17's comparisons are fair. Defaults are
 Table III (F = 3.0, CR = 0.9, G = 70, N = 30) with 10 s episodes on flat ground.

@@ -7,14 +7,14 @@ For n oscillators in a chain, with a leading batch axis on every state array:
 
 L is the chain Laplacian (the paper's M without μ) and B₀ the ±1 band (the paper's N).
 μ multiplies the Θ̃ term: the paper prints N without μ, which makes the phase differences
-settle at Θ̃/μ, equal to Θ̃ only for μ = 1 (DESIGN §3). Ω and ϑ are the frequency ω and
+settle at Θ̃/μ, equal to Θ̃ only for μ = 1 (docs/design.md §3). Ω and ϑ are the frequency ω and
 the desired phase differences Θ̃ passed through the same critically damped filter as R
 and C, at the rate ``pattern_rate``, and so is the duty factor β of the BI-GD-CPG warp
 (Eq. 4, :mod:`controllers.duty`): a gait change then moves the whole gait pattern
 together and smoothly instead of kicking every phase at once. At rest Ω = ω, ϑ = Θ̃ and
 the network is exactly Eq. 1.
 
-Phase offsets are lags (DESIGN §3): an oscillator with offset ψ reaches each point of its
+Phase offsets are lags (docs/design.md §3): an oscillator with offset ψ reaches each point of its
 cycle ψ/ω after one with offset 0, so neighbours target Θ̃_i = ψ_{i+1} − ψ_i. Between
 parameter changes the system is linear time-invariant; :meth:`GDCPG.step` applies its
 exact propagator (:mod:`controllers.exact`), so results do not depend on how a time span is

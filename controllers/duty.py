@@ -1,4 +1,4 @@
-"""BI-GD-CPG (Eq. 4) as a duty warp of the uniformly advancing network phase (DESIGN §3).
+"""BI-GD-CPG (Eq. 4) as a duty warp of the uniformly advancing network phase (docs/design.md §3).
 
 The paper fits the rising (support) half of the thigh signal with one sine of frequency
 ω_q and the falling (swing) half with another, ω_p. Here the network phase φ keeps

@@ -1,6 +1,6 @@
 """Exact stepping of linear time-invariant systems ż = A·z + B·u with u held constant.
 
-Between parameter changes the whole GD-CPG network (Eq. 1–3) is such a system (DESIGN §3,
+Between parameter changes the whole GD-CPG network (Eq. 1–3) is such a system (docs/design.md §3,
 "Exact stepping"), so one step of any length is ``z ← E·z + F·u`` with
 ``[[E, F], [0, I]] = exp([[A, B], [0, 0]]·dt)``. The matrix exponential is the
 scaling-and-squaring Padé(13) method of Higham (SIAM J. Matrix Anal. Appl. 26, 2005),

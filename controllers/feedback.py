@@ -4,7 +4,7 @@
 
 with σ_p = −1 front, +1 rear, 0 middle; σ_r = +1 left, −1 right; σ_y = −1 left, +1 right.
 The paper defines the signs for the quadruped; the same rule by leg position extends them
-to the hexapod (DESIGN §3). θ_yaw is the yaw error against the commanded heading, wrapped
+to the hexapod (docs/design.md §3). θ_yaw is the yaw error against the commanded heading, wrapped
 to (−π, π], so a heading command steers through the same term.
 
 Angles are body attitude in the REP-103 sense (x forward, y left, z up; Z-Y-X Euler):
@@ -36,7 +36,7 @@ fixed angle (a proportional spring, no turn rate; on the hexapod the legs' strok
 also point sideways and the robot crabs) and, through Eq. 13, tilts the knees; in the
 MuJoCo twin the offset form turned the quadruped's walk away from a 0.5 rad heading
 (−0.25 rad after 10 s with Table IV's k_y = 0.16) and never produced a sustained turn.
-This holds for the hexapod, whose thigh is a yaw joint (DESIGN §3), and the quadruped
+This holds for the hexapod, whose thigh is a yaw joint (docs/design.md §3), and the quadruped
 alike, so both use the stride form; the knee does not counter-rotate for yaw.
 
 Smoothness: s_i follows its target 1 − clip(u_i, 0, 2) through the critically damped

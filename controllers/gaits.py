@@ -1,10 +1,10 @@
 """Gait presets from every parameter table of the paper (§5, §6).
 
 Presets keep the paper's numbers in the paper's units: ω in rad per control step, a and μ
-in 1 per step, with ``step_length`` (0.05 s; DESIGN §3) converting them to seconds. R is
+in 1 per step, with ``step_length`` (0.05 s; docs/design.md §3) converting them to seconds. R is
 in CPG units, scaled to joint radians by each joint's ``scale`` (:mod:`controllers.layout`);
 knee and ankle amplitudes A_k, A_a of Eq. 5–6 are given for joints of scale 1, i.e. in
-radians. Phase offsets are lags per leg name (DESIGN §3): quadruped table columns φ1…φ4
+radians. Phase offsets are lags per leg name (docs/design.md §3): quadruped table columns φ1…φ4
 are FL, RR, FR, RL and hexapod columns φ1…φ6 are FL, ML, RL, FR, MR, RR, the only reading
 under which every table reproduces the footfall sequences of the text.
 
@@ -31,7 +31,7 @@ PI = math.pi
 # gaits change.
 MU = 0.5
 PATTERN_RATE = 0.5
-STEP_LENGTH = 0.05  # s per paper control step (DESIGN §3)
+STEP_LENGTH = 0.05  # s per paper control step (docs/design.md §3)
 
 
 @dataclass(frozen=True)
@@ -96,7 +96,7 @@ class GaitPreset:
 
 
 def _quad(phi: tuple[float, float, float, float]) -> tuple[tuple[str, float], ...]:
-    """Table columns φ1…φ4 are FL, RR, FR, RL (DESIGN §3)."""
+    """Table columns φ1…φ4 are FL, RR, FR, RL (docs/design.md §3)."""
     return tuple(zip(("FL", "RR", "FR", "RL"), phi, strict=True))
 
 

@@ -1,4 +1,4 @@
-"""A robot as the controller sees it: legs, joints, roles and joint scaling (DESIGN §3, §4).
+"""A robot as the controller sees it: legs, joints, roles and joint scaling (docs/design.md §3, §4).
 
 The service builds a :class:`RobotLayout` from its TOML description; the factories
 :func:`hexapod_layout` and :func:`quadruped_layout` are the paper's two robots and the

@@ -1,4 +1,4 @@
-"""The locomotion pipeline: command and attitude in, joint targets out (§3–4, DESIGN §3).
+"""The locomotion pipeline: command and attitude in, joint targets out (§3–4, docs/design.md §3).
 
 One :meth:`Locomotion.step` is, for every batch row at once:
 

@@ -1,7 +1,7 @@
 """Leg signals to joints: thigh–knee (Eq. 5), knee–ankle (Eq. 6) and joint scaling (§4).
 
 Eq. 5, with the centred thigh signal θ_h = A_h·sin w (A_h the current amplitude state,
-DESIGN §3) and k₀ = A_k/A_h, reduces to a half-wave of the warped phase:
+docs/design.md §3) and k₀ = A_k/A_h, reduces to a half-wave of the warped phase:
 
     θ_k = k₀·(1 + |θ_h|/A_h)·(A_h − |θ_h|) = A_k·(1 − sin²w) = A_k·cos²w   in swing,
 

@@ -20,7 +20,7 @@ filter of Eq. 1 like GD-CPG's: a stopped robot's oscillators keep running and st
 never has to break the symmetry of a resting network.
 
 Phase targets: Matsuoka networks get their gait from inter-oscillator weights, which
-fix only a few patterns. To hold any preset's lags ψ (DESIGN §3, lags), leg i is
+fix only a few patterns. To hold any preset's lags ψ (docs/design.md §3, lags), leg i is
 driven towards the rotated signals of the others, x̂_ij = cos δ·x_j − sin δ·ẋ_j/ω with
 δ = ψ_i − ψ_j (x_j(t) delayed by δ/ω for a near-harmonic x_j), by
 s_f = 1 + k·e_i, s_e = 1 − k·e_i, e_i = mean_j x̂_ij − x_i, k = 0.2; ẋ_j is taken from
@@ -40,7 +40,7 @@ actually reached (ẋ jumps where a neuron switches on, so a phase angle built f
 would make the knee jump), is clipped at 0, and lands at 0 when the trough is as deep
 as the peak was high — exactly so for lags of 0 and π, within a few mrad for the walk.
 The ankle is Eq. 6. Joint targets are neutral + direction·scale·signal clipped to the
-limits (DESIGN §3). There is no vestibular feedback (the paper's Matsuoka-CPG has
+limits (docs/design.md §3). There is no vestibular feedback (the paper's Matsuoka-CPG has
 none): ``attitude`` is accepted and ignored. The oscillator makes symmetric rhythms, so
 only presets with duty β = 1/2 are accepted. Integration: classical Runge–Kutta with
 steps of at most τ_r/10, deterministic in dt.

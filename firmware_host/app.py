@@ -12,7 +12,7 @@ from firmware_host.description.reader import ConfigError
 
 
 def layout_of(description: RobotDescription) -> RobotLayout:
-    """The controller's view of the robot (DESIGN §3): legs, joints, joint scaling."""
+    """The controller's view of the robot (docs/design.md §3): legs, joints, joint scaling."""
     legs = tuple(LegSpec(leg.name, leg.side, leg.position) for leg in description.legs)
     joints = tuple(
         JointSpec(

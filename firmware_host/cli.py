@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 
-# One BLAS thread. The control loop is one Python thread by design (DESIGN §2); OpenBLAS
+# One BLAS thread. The control loop is one Python thread by design (docs/design.md §2); OpenBLAS
 # worker threads spin-wait for cores, and on a loaded 2-core machine that stalled single
 # GD-CPG steps (a few 18×18 matrix products) for up to 4.7 s, against 24 ms with one
 # thread. Set before anything imports numpy; an explicit setting by the user wins.

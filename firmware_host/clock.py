@@ -1,4 +1,4 @@
-"""The tick clock: absolute deadlines on CLOCK_MONOTONIC (DESIGN §2, "one tick").
+"""The tick clock: absolute deadlines on CLOCK_MONOTONIC (docs/design.md §2, "one tick").
 
 Deadline k is ``t_k = t_0 + k·period``, with ``t_0`` the moment of the first
 :meth:`DeadlineClock.wait`. The clock sleeps with ``clock_nanosleep(CLOCK_MONOTONIC,
@@ -81,7 +81,7 @@ class TickTiming:
 
     @property
     def lateness_us(self) -> float:
-        """Lateness in µs, as the ``/tick`` record carries it (DESIGN §5)."""
+        """Lateness in µs, as the ``/tick`` record carries it (docs/design.md §6)."""
         return self.lateness_ns / 1e3
 
 
@@ -206,7 +206,7 @@ def _hist_rank_us(hist: np.ndarray, q: float, max_us: float) -> float:
 
 
 class LoopStats:
-    """Per-window lateness and work-time statistics of the tick loop (DESIGN §2 step 7).
+    """Per-window lateness and work-time statistics of the tick loop (docs/design.md §2 step 7).
 
     :meth:`record` costs two array stores per tick; once per window it sorts the window
     (≤ window/period + 1 values) and folds it into run-long 1 µs histograms.

@@ -1,4 +1,4 @@
-"""Operator commands applied to the service's state (DESIGN §2 step 2, issue 6 verbs).
+"""Operator commands applied to the service's state (docs/design.md §2 step 2, issue 6 verbs).
 
 The link layer has already checked a command's syntax (known verb, known fields, types,
 ranges); this module decides what it means in the current mode and applies it, or refuses

@@ -136,7 +136,7 @@ class Hardware:
             self._serve(deadline)
 
     def collect(self, now: float) -> None:
-        """DESIGN §2 step 1: drain every receive buffer without blocking."""
+        """docs/design.md §2 step 1: drain every receive buffer without blocking."""
         self._now = now
         for bus in self.buses:
             bus.collect(now)
@@ -151,7 +151,7 @@ class Hardware:
             self._pose = self._pose_source.read()
 
     def write(self, position: FloatArray, velocity: FloatArray, now: float) -> None:
-        """DESIGN §2 step 5: one batch of commands per bus."""
+        """docs/design.md §2 step 5: one batch of commands per bus."""
         for bus in self.buses:
             bus.write(position[bus.indices], velocity[bus.indices], now)
 

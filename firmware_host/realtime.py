@@ -1,4 +1,4 @@
-"""Real-time set-up of the control thread (issue 5 "Loop"; reference notes §3.2, §4.1–4.2).
+"""Real-time set-up of the control thread (issue 5 "Loop"; docs/ref/runtime.md §3.2, §4.1–4.2).
 
 :func:`apply_realtime` is called by the control thread itself, after the Zenoh session is
 open (threads inherit the scheduling policy, so raising it earlier would make Zenoh's

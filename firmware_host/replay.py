@@ -2,7 +2,7 @@
 
 ``verify`` rebuilds the controller from the robot description stored in the file and, for
 every tick on which the controller ran, feeds it the recorded ``dt``, command and attitude
-(DESIGN §1: the controller is pure, so this must reproduce it bit for bit). The recorded
+(docs/design.md §1: the controller is pure, so this must reproduce it bit for bit). The recorded
 target is what left the safety stage, so each replayed output goes through the same stage
 from the previous recorded target before it is compared; the leg states (phase,
 amplitude, offset, feed) are compared as they are. The first difference is reported.

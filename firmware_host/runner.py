@@ -1,6 +1,6 @@
 """Bring a robot up, run the service, bring it down: shared by ``gaitd run`` and ``gaitd sim``.
 
-Order matters (issue 5, reference §4.2): the Zenoh session and the recorder process are
+Order matters (issue 5, docs/ref/runtime.md §4.2): the Zenoh session and the recorder process are
 opened first, then the hardware, then real-time set-up of the control thread — so neither
 Zenoh's threads nor the recorder inherit SCHED_FIFO — and the loop runs.
 """

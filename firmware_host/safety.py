@@ -1,4 +1,4 @@
-"""The safety stage after the controller (DESIGN §2 step 4, §6).
+"""The safety stage after the controller (docs/design.md §2 step 4, §6).
 
 No command sequence, configuration or input may make a joint target leave its limits or
 become NaN. This stage is the last word on that: whatever the controller or a ramp

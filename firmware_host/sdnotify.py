@@ -1,4 +1,4 @@
-"""sd_notify without libsystemd (sd_notify(3), sd_watchdog_enabled(3); reference notes §3.1).
+"""sd_notify without libsystemd (sd_notify(3), sd_watchdog_enabled(3); docs/ref/runtime.md §3.1).
 
 The protocol is one ``AF_UNIX``/``SOCK_DGRAM`` datagram per message, newline-separated
 ``KEY=value`` fields, sent to the address in ``$NOTIFY_SOCKET``: an absolute path, or a name

@@ -1,4 +1,4 @@
-"""The gaitd service loop: one tick as DESIGN §2 draws it, on one Python thread.
+"""The gaitd service loop: one tick as docs/design.md §2 draws it, on one Python thread.
 
 ``gaitd run`` and ``gaitd sim`` both build a :class:`Service` and call :meth:`Service.run`;
 they differ only in the :class:`~firmware_host.hardware.Hardware` they hand it.
@@ -342,7 +342,7 @@ class Service:
 
     # ----------------------------------------------------------------- faults
     def _apply_fault_policy(self) -> None:
-        """Read the state just collected, before anything is written (DESIGN §2): a joint
+        """Read the state just collected, before anything is written (docs/design.md §2): a joint
         lost in this tick gets no new target in it. Init has its own rule (every joint
         within INIT_TIMEOUT_S): nothing has torque yet, and devices may be slow to wake."""
         if self.mode in (Mode.ESTOP, Mode.UNLOADED):

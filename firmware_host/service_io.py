@@ -1,6 +1,6 @@
 """Everything the loop says to the outside: operator commands, telemetry, logs, recording.
 
-:class:`ServiceLinks` is the one object the loop talks to for DESIGN §2 steps 2 and 6. It
+:class:`ServiceLinks` is the one object the loop talks to for docs/design.md §2 steps 2 and 6. It
 holds the Zenoh link and the recorder when they are configured and skips the parts that
 are not, so the loop reads the same either way. Telemetry payloads are only built when
 their stream is due, and recording is one non-blocking pipe write per tick.

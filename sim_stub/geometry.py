@@ -1,7 +1,7 @@
 """The robot's body as its description gives it, and the leg geometry built from it.
 
 :class:`Body` is what the ``[geometry]``, ``[trunk]`` and ``[actuator]`` tables of a robot
-description say (DESIGN §4): leg segment lengths, where the hips sit, the foot radius, the
+description say (docs/design.md §5): leg segment lengths, where the hips sit, the foot radius, the
 trunk's size, the whole robot's mass and the actuator model. The kinematic plant, the
 MuJoCo twin and the amplitude design (Eq. 7–10) are all built from it, so they and the
 service always describe the same robot. :data:`HEXAPOD_BODY` and :data:`QUADRUPED_BODY`

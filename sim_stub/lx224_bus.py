@@ -1,9 +1,9 @@
 """A bus of simulated LX-224HV servos behind a pseudo-terminal.
 
 The real driver opens :attr:`SimServoBus.port` (a ``/dev/pts/N`` path) with pyserial and
-talks to the servos byte for byte (reference §1–§2, ``sim_stub.lx224_servo``).
+talks to the servos byte for byte (docs/ref/lx224hv.md §1–§2, ``sim_stub.lx224_servo``).
 
-Half-duplex wire timing at the baud rate (8N1, 10 bits per byte, reference §5): host bytes
+Half-duplex wire timing at the baud rate (8N1, 10 bits per byte, docs/ref/lx224hv.md §5): host bytes
 occupy the wire back to back from the moment they are read from the pty; a servo answers
 a request ``latency_s`` (plus one bit time per slot position modulo 8, so two servos never
 answer in perfect step) after the request's last byte, and the host receives the reply

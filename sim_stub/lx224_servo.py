@@ -1,9 +1,9 @@
 """One simulated LX-224HV servo: what it does with each command of the protocol table.
 
-State per servo (reference §2): ID, position with move-time interpolation and the speed
+State per servo (docs/ref/lx224hv.md §2): ID, position with move-time interpolation and the speed
 limit (0.18 s per 60°), wait-move/start/stop, load/unload (a move loads the servo, as the
 LX firmware does: PyLX-16A's swapped torque calls went unnoticed for years because moves
-still worked, reference §4), angle offset (RAM adjust, EEPROM commit), angle/voltage/
+still worked, docs/ref/lx224hv.md §4), angle offset (RAM adjust, EEPROM commit), angle/voltage/
 temperature limits, motor mode, LED and LED-error mask, supply voltage and temperature.
 Over-temperature or a supply outside the voltage limits unloads the servo and sets its
 error bits (bit0 temperature, bit1 voltage).
@@ -221,7 +221,7 @@ def _move_start(s: SimServo, v: tuple[int, ...], t: float) -> bool:
 
 
 def _move_stop(s: SimServo, v: tuple[int, ...], t: float) -> bool:
-    if s.motor_mode == 0:  # MOVE_STOP does nothing in motor mode (reference §2 errata)
+    if s.motor_mode == 0:  # MOVE_STOP does nothing in motor mode (docs/ref/lx224hv.md §2 errata)
         s._hold(t)
     return False
 

@@ -1,6 +1,6 @@
 """Simulated MIT-protocol motors on a python-can bus: the device side of ``drivers.mit_can``.
 
-Each :class:`SimMotor` behaves like Katz's firmware / CubeMars MIT mode (mit-can.md §1):
+Each :class:`SimMotor` behaves like Katz's firmware / CubeMars MIT mode (docs/ref/mit-can.md §1):
 
 - one reply per accepted frame (standard ID = its CAN_ID, 8 bytes), sent with ID
   CAN_MASTER and packed *before* the frame is applied; 6 or 8 bytes (temperature, error);
@@ -355,7 +355,7 @@ class SimMitMotors:
 
 class SimHostAdapter(can.BusABC):
     """The host's CAN adapter, simulated: a ``virtual`` bus on ``channel`` whose failures
-    look like socketcan's (mit-can.md §3).
+    look like socketcan's (docs/ref/mit-can.md §3).
 
     :meth:`fail_sends` makes the next sends raise ``CanOperationError`` with ENOBUFS (the
     transmit queue is full: ``txqueuelen`` too small or no node ACKs); :meth:`set_down`

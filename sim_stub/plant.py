@@ -9,7 +9,7 @@ the plane by the rigid motion that keeps the stance feet fixed on the ground.
 Conventions: x forward, y left, z up; roll, pitch, yaw are right-handed Z-Y-X Euler
 angles, so pitch > 0 is nose down (the paper: on the down-slope "the pitch angle
 increases", §5.2). Joint angles arrive in joint radians; the plant converts them back to
-the controller's signal space, ``(q − neutral) · direction``, where by DESIGN §3 a positive
+the controller's signal space, ``(q − neutral) · direction``, where by docs/design.md §3 a positive
 thigh signal moves the foot backward (support) and a positive knee or ankle signal lifts it.
 
 Not modelled: forces, slipping, falling, inertia, the hip abduction joint, feet that

@@ -1,7 +1,7 @@
 """A small socketcand server on 127.0.0.1: simulated CAN buses for a second process.
 
 python-can's ``virtual`` interface does not cross processes, and tests must not use
-multicast transports (mit-can.md §3), so a driver in another process reaches the
+multicast transports (docs/ref/mit-can.md §3), so a driver in another process reaches the
 in-process ``virtual`` channels through this server with python-can's ``socketcand``
 interface (``can.Bus(interface="socketcand", host="127.0.0.1", port=..., channel=...)``).
 

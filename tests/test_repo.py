@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 import sys
@@ -36,3 +37,26 @@ def test_ruff_is_clean() -> None:
 def test_mypy_is_clean() -> None:
     result = _run(sys.executable, "-m", "mypy")
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_every_document_the_code_and_readme_cite_is_in_the_repo() -> None:
+    """A citation such as ``docs/design.md §2`` or ``docs/twin.md`` names a file that is
+    here, and a cited section of this repo's design page exists."""
+    cited = re.compile(r"(?<![\w./-])((?:docs|systemd)/[\w./-]+\.(?:md|toml|service|rules))"
+                       r"(?: §(\d+))?")
+    design = (ROOT / "docs/design.md").read_text(encoding="utf-8")
+    sections = set(re.findall(r"^## (\d+)\.", design, flags=re.MULTILINE))
+    missing = []
+    sources = [ROOT / "README.md", *(
+        p for room in ("controllers", "drivers", "sim_stub", "calibration", "firmware_host",
+                       "systemd", "benchmarks", "tests")
+        for p in (ROOT / room).rglob("*") if p.suffix in {".py", ".md", ".toml", ".service"}
+    )]
+    for source in sources:
+        for match in cited.finditer(source.read_text(encoding="utf-8")):
+            path, section = match.group(1).rstrip("."), match.group(2)
+            if not (ROOT / path).is_file():
+                missing.append(f"{source.relative_to(ROOT)}: {path}")
+            elif path == "docs/design.md" and section and section not in sections:
+                missing.append(f"{source.relative_to(ROOT)}: {path} §{section}")
+    assert not missing, "\n".join(missing)

@@ -3,7 +3,7 @@
 :class:`ImuReader` owns one serial port opened with ``serial.serial_for_url()``, so a
 device path, a pty, ``loop://`` or ``spy://`` all work. It never writes to the sensor
 (both protocols stream on their own) and never blocks: each tick the service calls
-``poll(now)`` in the collect stage (DESIGN §2), which reads whatever has arrived, parses
+``poll(now)`` in the collect stage (docs/design.md §2), which reads whatever has arrived, parses
 it (``rest`` carries a partial frame to the next tick) and keeps the latest attitude,
 turned into the body's by the mounting rotation (:mod:`drivers.imu.mounting`).
 

@@ -1,7 +1,7 @@
 """Bring-up of LX-224HV servos: scan, inspect, and the writes that change saved settings.
 
 The only place that writes servo EEPROM (ID, angle offset, angle/voltage/temperature
-limits; reference §2 "Saved" and §3 "Flash/EEPROM caveats"). Every saved write is followed
+limits; docs/ref/lx224hv.md §2 "Saved" and §3 "Flash/EEPROM caveats"). Every saved write is followed
 by ``settle`` seconds (the servo ignores the bus while its flash is written; [LSS] waits
 50 ms) and verified by reading it back, because writes are never acknowledged. ID writes
 are never broadcast, and refuse to create a duplicate. Used by the ``gaitd servo`` tools
@@ -193,7 +193,7 @@ def write_angle_limits(
 def write_vin_limits(
     link: LX224Link, servo_id: int, low_mv: int, high_mv: int, settle: float = EEPROM_SETTLE_S
 ) -> None:
-    """Save the supply-voltage limits [mV]; read the factory ones first (reference §2)."""
+    """Save the supply-voltage limits [mV]; read the factory ones first (docs/ref/lx224hv.md §2)."""
     _saved_write(
         link,
         servo_id,

@@ -1,6 +1,6 @@
 """The LX-224HV bus driver of the control loop: split-phase, wire-time budgeted, no threads.
 
-One :class:`LX224Bus` per serial port (DESIGN §2 step 1 and 5, reference §5):
+One :class:`LX224Bus` per serial port (docs/design.md §2 step 1 and 5, docs/ref/lx224hv.md §5):
 
 - ``write(targets, now)`` clamps and encodes every servo's MOVE_TIME_WRITE into one
   ``write()``, followed by the first read request if its reply fits before the next tick.
@@ -59,7 +59,7 @@ from drivers.lx224.serve import serve_until, wait_readable
 from drivers.lx224.timing import RateReport, TurnaroundEstimate, byte_time, sustainable_rate
 from drivers.lx224.wire import parse_frames
 
-DEFAULT_REPLY_LATENCY_S = 3e-4  # turnaround per read until measured (reference §3)
+DEFAULT_REPLY_LATENCY_S = 3e-4  # turnaround per read until measured (docs/ref/lx224hv.md §3)
 DEFAULT_REPLY_TIMEOUT_S = 3e-3  # covers a USB adapter with its latency timer at 1 ms
 _READS = (Command.POS_READ, Command.VIN_READ, Command.TEMP_READ)
 _PLAUSIBLE_UNITS = (-250, 1250)  # POS_READ is signed and may stray outside 0..1000 (§2)

@@ -1,6 +1,6 @@
 """Joint radians ↔ LX-224HV position units, and the per-tick MOVE_TIME_WRITE batch.
 
-Implements the unit mapping of reference §2 (0–1000 = 0–240°, 0.24° per unit) per joint:
+Implements the unit mapping of docs/ref/lx224hv.md §2 (0–1000 = 0–240°, 0.24° per unit) per joint:
 ``units = center_units + direction · angle / 0.24°``. The servo's own EEPROM angle offset
 (bring-up) acts inside the servo; ``center_units`` is the software neutral on top of it.
 Targets are clamped to the joint's limits, then to the servo's 0–1000 range.

@@ -1,10 +1,10 @@
 """Blocking request/reply access to one LX bus, for bring-up tools — never the control loop.
 
-One transaction at a time (reference §5: reads are strictly one round trip): send a
+One transaction at a time (docs/ref/lx224hv.md §5: reads are strictly one round trip): send a
 request, wait up to a timeout for its reply. An echoing adapter is handled by the Length
 filter of ``protocol.decode_reply``. A reply that arrives garbled (checksum errors or
 noise and no valid reply) is reported as such: on a bus that is otherwise fine it means
-two servos answered at once, i.e. share an ID (reference §3).
+two servos answered at once, i.e. share an ID (docs/ref/lx224hv.md §3).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from drivers.lx224.port import Transport, open_port
 from drivers.lx224.protocol import Command, decode_reply, encode_request
 from drivers.lx224.wire import BROADCAST_ID, parse_frames
 
-DEFAULT_TIMEOUT_S = 0.02  # PyLX-16A's figure after its "timeout issue" fix (reference §3)
+DEFAULT_TIMEOUT_S = 0.02  # PyLX-16A's figure after its "timeout issue" fix (docs/ref/lx224hv.md §3)
 
 
 @dataclass(frozen=True)

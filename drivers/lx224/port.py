@@ -99,7 +99,7 @@ class Transport:
 
 
 def detect_echo(transport: Transport, servo_id: int, wait_s: float) -> bool:
-    """Whether the adapter echoes the host's bytes (reference §3, echo table).
+    """Whether the adapter echoes the host's bytes (docs/ref/lx224hv.md §3, echo table).
 
     Sends one POS_READ to ``servo_id`` and watches up to ``wait_s`` seconds: an echoing
     adapter returns the request itself (Length 3) before any reply; a non-echoing one

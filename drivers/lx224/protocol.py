@@ -1,6 +1,6 @@
 """LX-224HV command table, request/reply encoding and units.
 
-Implements §2 of ``shared/reference/lx224hv-protocol.md`` (the command table of [P], with
+Implements §2 of ``docs/ref/lx224hv.md`` (the command table of [P], with
 its errata: ANGLE_OFFSET_READ is 19 with Length 3). Both directions are here, host and
 servo side, so the simulator in ``sim_stub`` speaks exactly what the driver parses.
 

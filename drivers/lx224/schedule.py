@@ -1,4 +1,4 @@
-"""Which read the LX-224HV driver sends next (the read half of DESIGN §2 step 5).
+"""Which read the LX-224HV driver sends next (the read half of docs/design.md §2 step 5).
 
 Positions go round-robin over the servos; every ``telemetry_every``-th slot reads voltage
 or temperature instead (alternating, round-robin too). After a missed reply the same servo

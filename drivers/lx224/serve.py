@@ -1,4 +1,4 @@
-"""Waiting out a tick while serving several LX buses from one thread (DESIGN §2).
+"""Waiting out a tick while serving several LX buses from one thread (docs/design.md §2).
 
 Each read round trip needs the driver to run once its reply is in (or overdue); this wait
 blocks only in select() on the buses' descriptors, with a timeout at the earliest

@@ -1,4 +1,4 @@
-"""Wire-time arithmetic of a half-duplex LX bus (reference §5).
+"""Wire-time arithmetic of a half-duplex LX bus (docs/ref/lx224hv.md §5).
 
 8N1 framing puts 10 bits on the wire per byte, so one byte lasts ``10 / baud`` seconds
 (86.8 µs at 115200). A MOVE_TIME_WRITE is 10 bytes; a POS_READ request 6 bytes and its
@@ -87,7 +87,7 @@ def sustainable_rate(
 class TurnaroundEstimate:
     """A bus's measured turnaround per read [s]: the time the wire stands idle between a
     reply's last byte (as the byte counts date it) and the host's next request, i.e. the
-    servo's latency, the adapter's and the host's delays together (reference §3–§5).
+    servo's latency, the adapter's and the host's delays together (docs/ref/lx224hv.md §3–§5).
 
     Smoothed as TCP smooths round-trip times (RFC 6298 §2: gains 1/8 and 1/4), starting
     from ``prior``. A sample is clipped to 0…``ceiling`` (a slower reply would have been

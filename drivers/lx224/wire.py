@@ -1,6 +1,6 @@
 """LX serial bus-servo wire format: framing, checksum and a resynchronising stream parser.
 
-Implements §1 of ``shared/reference/lx224hv-protocol.md`` (the Hiwonder/LewanSoul bus
+Implements §1 of ``docs/ref/lx224hv.md`` (the Hiwonder/LewanSoul bus
 servo protocol [P])::
 
     0x55 0x55 | ID | Length | Cmd | P1 … Pn | Checksum

@@ -1,4 +1,4 @@
-"""Start-up bus budget: does each CAN bus carry its motors at the loop rate? (mit-can.md §4)
+"""Start-up bus budget: does each CAN bus carry its motors at the loop rate (docs/ref/mit-can.md §4)
 
 Every tick each motor gets one 8-byte command and sends one reply, both with 11-bit IDs.
 A frame with n data bytes takes, worst case (maximal bit stuffing, interframe space

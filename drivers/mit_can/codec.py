@@ -1,4 +1,4 @@
-"""MIT Mini Cheetah CAN wire format: pure bit packing, no I/O (mit-can.md §1).
+"""MIT Mini Cheetah CAN wire format: pure bit packing, no I/O (docs/ref/mit-can.md §1).
 
 After Ben Katz's firmware (``bgkatz/motorcontrol``: ``can.c`` ``pack_reply`` /
 ``unpack_cmd``, ``math_ops.c``). All quantities here are in *motor* units: position [rad],
@@ -87,7 +87,7 @@ class Reply:
 
 
 def error_name(code: int) -> str:
-    """Human-readable name of a CubeMars error code (mit-can.md §1 table)."""
+    """Human-readable name of a CubeMars error code (docs/ref/mit-can.md §1 table)."""
     return ERROR_NAMES.get(code, f"unknown error {code}")
 
 

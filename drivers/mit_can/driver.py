@@ -1,4 +1,4 @@
-"""The MIT-protocol actuator driver for one CAN bus (issue 4; DESIGN §2 split-phase I/O).
+"""The MIT-protocol actuator driver for one CAN bus (issue 4; docs/design.md §2 split-phase I/O).
 
 One :class:`MitCanDriver` owns the motors of one python-can bus (socketcan on the robot,
 ``virtual`` or ``socketcand`` in tests). In the control tick it does two things and never
@@ -202,7 +202,7 @@ class MitCanDriver:
     # --- the tick --------------------------------------------------------------------
 
     def collect(self, now: float) -> None:
-        """Drain the receive queue without blocking and book the replies (DESIGN §2 step 1).
+        """Drain the receive queue without blocking and book the replies (docs/design.md §2 step 1).
 
         ``now`` [s, monotonic] stamps the replies. Transport errors are counted in
         :attr:`health`; they never propagate.
@@ -221,7 +221,7 @@ class MitCanDriver:
         kd: ArrayLike | None = None,
         torque: ArrayLike | None = None,
     ) -> None:
-        """Write one burst of commands, one frame per motor (DESIGN §2 step 5).
+        """Write one burst of commands, one frame per motor (docs/design.md §2 step 5).
 
         ``position`` [rad] and ``velocity`` [rad/s] are joint-unit vectors, one entry per
         motor in constructor order; positions are clamped to the joint limits. ``kp``

@@ -3,7 +3,7 @@
 Faults in the control tick are status values, never exceptions (STYLE §7): the trackers
 count what went wrong and :class:`DriverHealth` is the snapshot the fault policy reads.
 
-Reply accounting (the firmware sends one reply per accepted frame, mit-can.md §1, but the
+Reply accounting (the firmware sends one reply per accepted frame, docs/ref/mit-can.md §1, but the
 reply names no request, so the driver judges by arrival):
 
 - *missed*: a collect found no reply from the motor since the previous burst (sent, or
@@ -16,7 +16,7 @@ reply names no request, so the driver judges by arrival):
   reply came after every burst); the service's one silence rule reads this
   (``firmware_host.hardware``).
 
-Bus-level faults come from error frames (classes of Linux ``can/error.h``, mit-can.md §3)
+Bus-level faults come from error frames (classes of Linux ``can/error.h``, docs/ref/mit-can.md §3)
 and from failed ``send``/``recv`` calls (ENOBUFS when the transmit queue is full).
 """
 
@@ -176,7 +176,7 @@ class MotorTrack:
         return True
 
     def close_collect(self) -> None:
-        """Book the collect that just ended (DESIGN §2 step 1)."""
+        """Book the collect that just ended (docs/design.md §2 step 1)."""
         n = self.replies_this_collect
         if n == 0:
             if self.expecting:  # silence after no request is no fault

@@ -1,7 +1,7 @@
 """Motor-model limit table and the per-joint description of an MIT-protocol actuator.
 
 The ranges are firmware configuration (``user_config.h`` in flash), not protocol constants,
-and published tables disagree (mit-can.md §1 "Limits per model"); every joint can override
+and published tables disagree (docs/ref/mit-can.md §1 "Limits per model"); every joint can override
 its model's entry with its own :class:`MotorLimits`.
 """
 
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from types import MappingProxyType
 
 MAX_CAN_ID = 127  # the firmware's serial menu accepts IDs 0–127 (fsm.c)
-MIN_CAN_ID = 1  # ID 0 is CAN_MASTER, the host (mit-can.md §1)
+MIN_CAN_ID = 1  # ID 0 is CAN_MASTER, the host (docs/ref/mit-can.md §1)
 
 
 @dataclass(frozen=True)
@@ -37,7 +37,7 @@ class MotorLimits:
                 raise ValueError(f"MotorLimits.{field} must be finite and > 0, got {value!r}")
 
 
-#: Common MIT-mode motors (mit-can.md §1). AK80-6 is the V2 firmware; AK80-9 takes
+#: Common MIT-mode motors (docs/ref/mit-can.md §1). AK80-6 is the V2 firmware; AK80-9 takes
 #: TMotorCANControl's 50 rad/s; Mini Cheetah is Katz's ArduPilot-documented build.
 #: Table-VIII is the paper's quadruped joint (Table VIII: 210 N·m maximum instantaneous
 #: torque; the paper names no motor), with the wider gain ranges that MIT-mode firmware

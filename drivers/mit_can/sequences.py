@@ -1,4 +1,4 @@
-"""Safe enable / disable / zero sequences for MIT-protocol motors (issue 4, mit-can.md §1).
+"""Safe enable / disable / zero sequences for MIT-protocol motors (issue 4, docs/ref/mit-can.md §1).
 
 They block and run outside the control tick (start-up, shutdown, calibration), frame by
 frame through :meth:`Link.transact`, which sends one frame per motor of the bus and waits

@@ -1,1 +1,1 @@
-"""Robot descriptions: one TOML file per robot, validated at load (DESIGN §4)."""
+"""Robot descriptions: one TOML file per robot, validated at load (docs/design.md §5)."""

@@ -1,4 +1,4 @@
-"""Load and validate a TOML robot description (DESIGN §4).
+"""Load and validate a TOML robot description (docs/design.md §5).
 
 Every problem is a :class:`~firmware_host.description.reader.ConfigError` naming the file,
 the key and what is allowed; a description that loads is internally consistent (joints

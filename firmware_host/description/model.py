@@ -27,7 +27,7 @@ class LegDescription:
 class JointDescription:
     """One joint and the device that moves it.
 
-    ``neutral``, ``direction`` and ``scale`` are the controller's joint scaling (DESIGN §3:
+    ``neutral``, ``direction`` and ``scale`` are the controller's joint scaling (docs/design.md §3:
     target = neutral + direction·scale·signal); ``sign`` is how the device is mounted
     (joint radians → device radians) and belongs to the driver.
     """

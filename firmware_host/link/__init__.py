@@ -1,4 +1,4 @@
-"""The Zenoh link between a robot and its operators (issue 6; DESIGN §2 stages 2 and 6, §5).
+"""The Zenoh link between a robot and its operators (issue 6; docs/design.md §2 stages 2 and 6, §5).
 
 Robot side, called from the one control thread: :class:`RobotLink` (commands polled from a
 bounded channel, telemetry with congestion control DROP, status, log, liveliness).

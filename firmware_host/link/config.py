@@ -1,4 +1,4 @@
-"""Zenoh configuration of the robot and operator sides (issue 6, "Robot side"; DESIGN §5).
+"""Zenoh configuration of the robot and operator sides (issue 6, "Robot side"; docs/design.md §6).
 
 The robot description's ``[zenoh]`` table (all keys optional)::
 

@@ -1,4 +1,4 @@
-"""JSON encoding of everything the link sends (DESIGN §5: payloads are ``application/json``).
+"""JSON encoding of everything the link sends (docs/design.md §6: JSON payloads).
 
 Payloads are built by the control loop, so two conveniences live here rather than in every
 caller: numpy arrays and scalars are written as lists and numbers, and a non-finite float

@@ -1,8 +1,8 @@
-"""The Zenoh key space of one robot (DESIGN §5, "Zenoh keys").
+"""The Zenoh key space of one robot (docs/design.md §6, "Zenoh keys").
 
 Every key starts with ``<prefix>/<robot-id>/`` (prefix ``gaitd`` unless configured), so
 the robot id is always the second segment and access-control rules and wildcards such as
-``gaitd/*/alive`` stay simple (reference notes §1.4)::
+``gaitd/*/alive`` stay simple (docs/ref/runtime.md §1.4)::
 
     <prefix>/<id>/telemetry/joints|imu|cpg|loop   publishers, JSON, congestion control DROP
     <prefix>/<id>/status                          publisher, on change and at 1 Hz

@@ -4,7 +4,7 @@
 
     cfg  = LinkConfig.from_description(description["zenoh"], description["id"], overrides)
     link = RobotLink.open(cfg, CommandSpec(gaits=("tripod", "tetrapod", "wave")))
-    ...every tick (DESIGN §2)...
+    ...every tick (docs/design.md §2)...
     for command in link.poll(max_commands=4):            # stage 2: never blocks
         error = state_machine.forbids(command)           # e.g. walk while in estop
         if error: command.reject(error)

@@ -5,7 +5,7 @@
   file: dropped by a recorder that fell behind, or lost to a crash), and how many
   ticks are missing in all.
 - overruns: ticks whose ``dt`` exceeds 1.5 nominal periods (the loop missed at least
-  one deadline, DESIGN §2); lateness percentiles [µs].
+  one deadline, docs/design.md §2); lateness percentiles [µs].
 - faults: ``/log`` messages at level error or fatal; warnings are counted.
 - commands: how many, how many were refused (``reply.ok`` false), per verb.
 - time per mode [s] and the gaits used; messages per channel.

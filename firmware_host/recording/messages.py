@@ -1,4 +1,4 @@
-"""MCAP JSON messages built from decoded records (DESIGN §5; schemas in ``schemas.py``).
+"""MCAP JSON messages built from decoded records (docs/design.md §6; schemas in ``schemas.py``).
 
 Times: ``t`` is seconds since the recording started (the loop's clock); an MCAP log time
 is the wall-clock start of the recording plus ``t``, in nanoseconds since the Unix epoch.

@@ -1,4 +1,4 @@
-"""The control loop's side of recording (issue 7; DESIGN §2 step 6, §5 "MCAP").
+"""The control loop's side of recording (issue 7; docs/design.md §2 step 6, §5 "MCAP").
 
 ::
 
@@ -11,7 +11,7 @@
 
 The loop never waits on the recorder: every record is one non-blocking ``write`` of a
 compact frame (``records.py``) to a pipe of :data:`PIPE_BYTES`, read by a separate process
-(``recorder_process.py``, started with ``spawn``: reference §1.3 and §4.2 — a writer in
+(``recorder_process.py``, started with ``spawn``: docs/ref/runtime.md §1.3 and §4.2 — a writer in
 the control process stalls it for milliseconds at each chunk close). A record the pipe
 cannot take (recorder behind, or gone after a disk error) is dropped and counted: the
 count rides in the next tick record, so the file's ``/log`` says where records are
@@ -150,7 +150,7 @@ class Recorder:
              support: npt.ArrayLike, attitude: tuple[float, float, float] | None,
              stale: bool, command: Mapping[str, object],
              pose: tuple[float, float, float, float, float, float] | None = None) -> bool:
-        """Record one control tick (the ``/tick`` fields of DESIGN §5). ``t``, ``dt`` [s];
+        """Record one control tick (the ``/tick`` fields of docs/design.md §6). ``t``, ``dt`` [s];
         ``lateness_us`` [µs]; ``target``/``measured`` [rad], J values in layout order
         (NaN = not measured); ``phase`` [rad], ``amplitude``, ``offset``, ``feed`` and
         ``support`` (bool), L values; ``attitude`` (roll, pitch, yaw) [rad] or ``None``;

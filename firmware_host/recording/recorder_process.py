@@ -1,12 +1,12 @@
 """The recorder process: frames from the loop's pipe in, MCAP files out (issue 7).
 
 Started by :meth:`firmware_host.recording.recorder.Recorder.start` with the ``spawn``
-method (the service holds Zenoh's Rust threads; forking it is unsafe, reference §1.3).
+method (the service holds Zenoh's Rust threads; forking it is unsafe, docs/ref/runtime.md §1.3).
 It owns all the slow work the control loop must never wait on: JSON encoding, ZSTD
 chunk compression, file writes, fsync, rotation.
 
 It runs at normal priority even when spawned by a SCHED_FIFO thread (the loop must
-keep the real-time priority to itself, reference §4). It ends when the pipe reaches end
+keep the real-time priority to itself, docs/ref/runtime.md §4). It ends when the pipe reaches end
 of file (the loop closed the recording, or the control process died), or on SIGTERM;
 both finish the file properly. SIGINT is ignored: Ctrl-C
 reaches the whole process group, and the service decides when recording ends. SIGXFSZ is

@@ -1,7 +1,7 @@
 """Compact records on the pipe from the control loop to the recorder process (issue 7).
 
 Every record is a frame ``<u32 payload length><u8 kind><payload>``. A tick (one per
-control tick, DESIGN §2 step 6) is a fixed-size binary payload, packed without any
+control tick, docs/design.md §2 step 6) is a fixed-size binary payload, packed without any
 per-field Python work: one :class:`struct.Struct` for the scalars, ``ndarray.tobytes()``
 for each array. Strings and mappings that change rarely (mode, gait, the command in
 force) travel in a JSON ``STATE`` frame only when they change; commands, status and log

@@ -1,4 +1,4 @@
-"""Rebuild a valid MCAP file from a torn one (issue 7; reference §2.3).
+"""Rebuild a valid MCAP file from a torn one (issue 7; docs/ref/runtime.md §2.3).
 
 A crash or power loss leaves a file without its summary and footer, often cut in the
 middle of a record. :func:`recover` scans the file record by record from the start and

@@ -1,4 +1,4 @@
-"""JSON schemas of the MCAP channels (DESIGN §5), as Foxglove reads them.
+"""JSON schemas of the MCAP channels (docs/design.md §6), as Foxglove reads them.
 
 Schema encoding ``jsonschema``, message encoding ``json``. The two well-known types carry
 Foxglove's exact names (``foxglove.Log``, ``foxglove.FrameTransform``) and the fields

@@ -1,11 +1,11 @@
-"""The MCAP files of a recording: naming, rotation, chunk flushing (issue 7, reference §2).
+"""The MCAP files of a recording: naming, rotation, flushing (issue 7, docs/ref/runtime.md §2).
 
 Runs in the recorder process only. Every file is self-contained: header, the five
 channels of ``schemas.CHANNELS``, a ``gaitd`` metadata record (robot id, software
 version, start time, joint and leg order, file index) and the robot description TOML as
 the attachment ``robot.toml``, so that replay can rebuild the controller from one file.
 
-Crash safety (reference §2.3): ZSTD chunks close at ``chunk_size`` bytes or
+Crash safety (docs/ref/runtime.md §2.3): ZSTD chunks close at ``chunk_size`` bytes or
 :data:`FLUSH_INTERVAL_S` after their first message, whichever comes first, and are
 handed to the kernel at once, so a killed recorder loses at most that open chunk;
 :data:`FSYNC_INTERVAL_S` bounds what a power loss takes from the page cache.

@@ -2,7 +2,7 @@
 
 Shows liveliness (and every time it went and came back), mode, gait, the command in
 force, attitude, per-leg phase and support, loop statistics, faults and the last log
-lines. It reads (DESIGN §5 ``/tick`` field names; missing fields show as ``-``; the
+lines. It reads (docs/design.md §6 ``/tick`` field names; missing fields show as ``-``; the
 fields may also sit at the top level instead of in the sub-object)::
 
     status           {"mode", "gait", "command": {"speed", "amplitude", "heading"},

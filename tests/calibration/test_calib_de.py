@@ -77,7 +77,7 @@ def test_population_stays_in_bounds_and_history_never_gets_worse() -> None:
     result = differential_evolution(objective, bounds, f=3.0, generations=20, population=12,
                                     seed=4)
     calls = np.array(seen)
-    assert calls.shape == (21, 12, 3)  # one batched call per generation (DESIGN §3)
+    assert calls.shape == (21, 12, 3)  # one batched call per generation (docs/design.md §3)
     low, high = np.array(bounds).T
     assert np.all(calls >= low) and np.all(calls <= high)
     best = [g.best for g in result.history]

@@ -1,5 +1,5 @@
 """Property tests: whatever valid parameters and command sequences, outputs stay finite and
-joint targets stay inside their limits (DESIGN §6)."""
+joint targets stay inside their limits (docs/design.md §9)."""
 
 from __future__ import annotations
 

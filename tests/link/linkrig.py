@@ -1,6 +1,6 @@
 """A small test-side robot that runs a fixed-rate loop over the real RobotLink.
 
-It stands in for the service loop (issue 5) the way DESIGN §2 describes stage 2 and 6:
+It stands in for the service loop (issue 5) the way docs/design.md §2 describes stage 2 and 6:
 poll commands, gate them through a mode table, ACK or refuse, check the lease, publish
 telemetry and status. Everything crosses real Zenoh sessions on loopback TCP.
 """

@@ -20,7 +20,7 @@ from drivers.lx224.protocol import (
 from drivers.lx224.wire import BROADCAST_ID, Frame, checksum, parse_frames
 
 GOLDEN = [
-    # [P] worked example and [EX] official examples (reference §1).
+    # [P] worked example and [EX] official examples (docs/ref/lx224hv.md §1).
     ("55 55 01 07 01 F4 01 E8 03 16", 1, Command.MOVE_TIME_WRITE, (500, 1000)),
     ("55 55 01 07 01 E8 03 D0 07 34", 1, Command.MOVE_TIME_WRITE, (1000, 2000)),
     ("55 55 01 07 01 F4 01 D0 07 2A", 1, Command.MOVE_TIME_WRITE, (500, 2000)),
@@ -86,7 +86,7 @@ def test_signed_fields_are_twos_complement_little_endian() -> None:
 
 
 def test_echoed_read_request_is_filtered_by_length() -> None:
-    # The parser trap of reference §3: same ID, Cmd and a valid checksum, Length 3.
+    # The parser trap of docs/ref/lx224hv.md §3: same ID, Cmd and a valid checksum, Length 3.
     (echo,) = parse_frames(encode_request(1, Command.POS_READ)).frames
     assert echo.length == 3
     assert decode_reply(echo) is None
@@ -126,7 +126,7 @@ def test_bad_values_are_refused_with_the_field_name(
 
 
 def test_servo_ignores_wrong_length_or_out_of_range_requests() -> None:
-    # ID_READ with a stray parameter gets no reply on a real LX-224HV (reference §1).
+    # ID_READ with a stray parameter gets no reply on a real LX-224HV (docs/ref/lx224hv.md §1).
     assert decode_request(Frame(BROADCAST_ID, int(Command.ID_READ), b"\x01")) is None
     assert decode_request(Frame(1, int(Command.MOVE_TIME_WRITE), b"\xff\x03\x00\x00")) is None
     assert decode_request(Frame(1, 3, b"")) is None  # no command 3

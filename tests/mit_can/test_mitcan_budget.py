@@ -1,4 +1,4 @@
-"""The start-up bus budget (mit-can.md §4): worst-case frame lengths against the bit rate."""
+"""The start-up bus budget (docs/ref/mit-can.md §4): worst-case frames against the bit rate."""
 
 from __future__ import annotations
 

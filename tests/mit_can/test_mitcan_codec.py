@@ -1,4 +1,4 @@
-"""The MIT wire format, pinned by exact bytes, edge values and round trips (mit-can.md §1)."""
+"""The MIT wire format, pinned by exact bytes, edges and round trips (docs/ref/mit-can.md §1)."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """systemd/gaitd.service lints clean, scores "OK", and still permits what the loop needs.
 
 ``systemd-analyze verify`` insists that ExecStart's binary exists, so the unit is verified
-as a copy whose ExecStart points at a stub in a temporary directory (reference notes §3.2).
+as a copy whose ExecStart points at a stub in a temporary directory (docs/ref/runtime.md §3.2).
 """
 
 from __future__ import annotations
