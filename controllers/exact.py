@@ -59,10 +59,16 @@ def expm(matrix: FloatArray) -> FloatArray:
              + b[7] * a6 + b[5] * a4 + b[3] * a2 + b[1] * ident)
     v = (a6 @ (b[12] * a6 + b[10] * a4 + b[8] * a2)
          + b[6] * a6 + b[4] * a4 + b[2] * a2 + b[0] * ident)
-    result: FloatArray = np.asarray(np.linalg.solve(v - u, v + u), dtype=np.float64)
+    p, q = v + u, v - u
+    result = np.linalg.solve(q, p)
+    # One step of iterative refinement: the solve's rounding depends on the CPU's LAPACK
+    # kernels (AVX2 ones left 1e-14 at a norm of 8 against the closed form of
+    # critically_damped; refined, 2e-16), and the squarings amplify it.
+    result = result + np.linalg.solve(q, p - q @ result)
     for _ in range(squarings):
-        result = np.dot(result, result)
-    return result
+        result = result @ result
+    out: FloatArray = np.asarray(result, dtype=np.float64)
+    return out
 
 
 def discretize(a: FloatArray, b: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:

@@ -119,7 +119,9 @@ def test_velocity_is_the_derivative_of_the_position_and_nothing_jumps(gait: str)
     # difference would not do; a jump (the knee at lift-off or touchdown) would show.
     residual = np.abs(np.diff(pos, axis=0) - 0.5 * (vel[1:] + vel[:-1]) * dt)
     assert residual.max() < 0.004
-    assert np.ptp(pos, axis=0)[[1, 2]].min() > 0.1  # FL thigh and knee move
+    # FL thigh and knee move: the knee through its whole Eq. 5 lift A_k (scale 1)
+    assert np.ptp(pos[:, 1]) > 0.1
+    assert np.ptp(pos[:, 2]) == pytest.approx(gaits_for(QUAD)[gait].knee, rel=0.02)
 
 
 def test_stop_returns_to_the_stand_pose_and_walk_starts_again() -> None:

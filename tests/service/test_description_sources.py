@@ -17,7 +17,7 @@ from firmware_host.description.reader import ConfigError
 
 HEXAPOD = shipped_description_path("hexapod").read_text()
 QUADRUPED = shipped_description_path("quadruped").read_text()
-FIRST_MODEL = 'motor_model = "AK80-9"'
+FIRST_MODEL = 'motor_model = "Table-VIII"'
 
 
 def _first(text: str, old: str, new: str) -> str:
@@ -37,6 +37,9 @@ def test_every_motor_model_the_loader_accepts_is_built_by_the_driver() -> None:
     assert len(models) >= 5
     for model in models:
         text = re.sub(r'motor_model = "[^"]*"', f'motor_model = "{model}"', QUADRUPED)
+        # Gains every model's range takes (each model bounds kp and kd itself).
+        text = re.sub(r"^kp = .*$", "kp = 50.0", text, flags=re.MULTILINE)
+        text = re.sub(r"^kd = .*$", "kd = 1.0", text, flags=re.MULTILINE)
         description = parse_description(text, "q.toml")
         assert {j.motor_model for j in description.joints} == {model}
         for bus in description.buses:

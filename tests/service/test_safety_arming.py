@@ -10,12 +10,16 @@ from mitservice import mit_quadruped
 
 from controllers.locomotion import JointTargets
 from drivers.mit_can.codec import Special, parse_special
-from drivers.mit_can.models import limits_for
+from drivers.mit_can.models import MODELS, limits_for
 from firmware_host.app import build_locomotion
 from firmware_host.modes import Mode
 from firmware_host.service import Service, walk_when_standing
 
-V_LSB = 2 * 50.0 / 4095  # one velocity code of the AK80-9 / AK10-9 (v_max 50 rad/s)
+# One code of the shipped joints' motor model (12-bit velocity and torque fields): zero
+# velocity or torque decodes to within one code of 0.
+_SHIPPED_MODEL = MODELS["Table-VIII"]
+V_LSB = 2 * _SHIPPED_MODEL.v_max / 4095
+T_LSB = 2 * _SHIPPED_MODEL.t_max / 4095
 
 
 def _walk_then_stop(walked_for: float) -> Any:
@@ -51,7 +55,7 @@ def test_no_motor_is_armed_before_init_has_read_every_position() -> None:
             for data in frames:
                 cmd = rig.command(bus, can_id, data)
                 assert cmd is not None and cmd.kp == cmd.kd == 0.0, (t.tick, bus, can_id)
-                assert abs(cmd.torque) < 0.05
+                assert abs(cmd.torque) <= T_LSB
     # ... and every motor had answered (its position was known) before any was armed.
     assert motors <= set().union(*(t.replied for t in before))
     # Arming ran between two ticks, after one that ended in init (the record holds the mode
@@ -88,10 +92,11 @@ def test_a_joint_lost_in_tick_k_gets_no_new_target_in_tick_k() -> None:
     assert rig.ticks[k - 1].mode == "walk" and rig.ticks[k].tick > marks["silenced"]
     previous = [rig.command(*lost, f) for f in rig.ticks[k - 1].sent[lost]]
     now = [rig.command(*lost, f) for f in rig.ticks[k].sent.get(lost, [])]
-    # Walking moved the knee every tick until then ...
-    before = [rig.command(*lost, f) for f in rig.ticks[k - 2].sent[lost]]
-    assert before[-1] is not None and previous[-1] is not None
-    assert before[-1].position != previous[-1].position
+    # Walking moved the knee until then (it holds still in support, Eq. 5) ...
+    walked = [rig.command(*lost, f) for t in rig.ticks[:k] if t.mode == "walk"
+              for f in t.sent.get(lost, [])]
+    assert previous[-1] is not None
+    assert len({c.position for c in walked if c is not None}) > 10
     # ... and in the tick that found it lost it got only the hold: last target, no speed.
     for cmd in now:
         assert cmd is not None and cmd.position == previous[-1].position
@@ -143,4 +148,5 @@ def test_no_feed_forward_past_max_speed_or_non_finite_reaches_a_motor() -> None:
     for i, seen in speeds.items():
         joint = rig.description.joints[i]
         v_lsb = 2 * limits_for(joint.motor_model).v_max / 4095
-        assert seen <= {0, 1, round(joint.max_speed / v_lsb)}, (joint.name, seen)
+        top = joint.max_speed / v_lsb  # codes are offset binary: a value decodes to ±1 code
+        assert all(c <= 1 or abs(c - top) <= 1 for c in seen), (joint.name, seen)
