@@ -40,6 +40,21 @@ _INV_FACTORIAL = np.array([1.0 / math.factorial(k) for k in range(_MAX_ORDER + 2
 _CACHE_SIZE = 32
 
 
+def rowwise(x: FloatArray, m: FloatArray, out: FloatArray | None = None) -> FloatArray:
+    """``x @ m`` for a (batch, k) ``x``, one row at a time, into ``out`` if given.
+
+    A single product over the batch lets the BLAS kernel round a row differently by where
+    its SIMD blocks fall, so identical rows (two DE individuals with the same gains, or
+    one individual and the service's B = 1) could differ in the last bit. Row by row,
+    every row's result is the same whatever the batch and its place in it.
+    """
+    if out is None:
+        result: FloatArray = np.matmul(x[:, None, :], m)[:, 0]
+        return result
+    np.matmul(x[:, None, :], m, out=out[:, None, :])
+    return out
+
+
 def expm(matrix: FloatArray) -> FloatArray:
     """Matrix exponential of a square float matrix (Padé 13, scaling and squaring)."""
     a = np.asarray(matrix, dtype=float)
@@ -124,7 +139,7 @@ class Stepper:
 
     def derivative(self, u: FloatArray, z: FloatArray) -> FloatArray:
         """ż = a·z + b·u for (batch, d) ``z`` and (batch, m) ``u``."""
-        rate: FloatArray = z @ self._a.T + u @ self._b.T
+        rate: FloatArray = rowwise(z, self._a.T) + rowwise(u, self._b.T)
         return rate
 
     def advance(self, uz: FloatArray, out: FloatArray, dt: float) -> None:
@@ -134,7 +149,7 @@ class Stepper:
         prop = self._props.get(grid)
         if prop is None:
             prop = self._propagator(base, grid)
-        np.matmul(uz, prop, out=out)
+        rowwise(uz, prop, out)
         if dt != base:
             self._taylor(out, dt - base)
 
@@ -155,7 +170,7 @@ class Stepper:
         d, reach = self._d, abs(delta)
         order = next((k for k, limit in enumerate(self._reach, start=1) if reach <= limit),
                      _MAX_ORDER)
-        derivs = (buf[:, d:] @ self._powers[:, : (order + 1) * d]).reshape(
+        derivs = rowwise(buf[:, d:], self._powers[:, : (order + 1) * d]).reshape(
             buf.shape[0], order + 1, d)
         powers = delta ** _EXPONENTS[: order + 2] * _INV_FACTORIAL[: order + 2]
         # z(t+δ) − z = Σ_j δ^{j+1}/(j+1)!·A^j ż;   ż(t+δ) = Σ_j δ^j/j!·A^j ż.

@@ -27,6 +27,7 @@ import numpy.typing as npt
 
 from controllers import mapping
 from controllers.cpg import GDCPG, CPGState
+from controllers.exact import rowwise
 from controllers.feedback import (
     Attitude,
     FeedbackGains,
@@ -247,7 +248,7 @@ class Locomotion:
         np.multiply(cpg.amplitudes, shape_rate, out=self._x_shape_rate)
         self._x_offset_rate[...] = cpg.offset_rate
         self._feedback(dt, attitude, rows)
-        out = self._x @ self._g
+        out = rowwise(self._x, self._g)
         raw, velocity = out[:, : self._nj], out[:, self._nj:]
         position = np.maximum(raw, self._lower)
         np.minimum(position, self._upper, out=position)
