@@ -7,7 +7,7 @@ it fed with what the file holds, exactly. As a script it plays the service that 
 
 feeds a recording at RATE_HZ for SECONDS, prints how many ticks the recorder accepted
 and about how many of them it had not read yet, then SIGKILLs, mid-run, its whole
-process group (itself and the recorder: a power cut) or only itself (the service
+process group and the recorder (a power cut) or only itself (the service
 crashed, the recorder outlives it).
 """
 
@@ -129,7 +129,8 @@ def main(argv: list[str]) -> None:
     accepted = loop.run(rec, int(seconds * rate))
     in_pipe = rec.backlog // TickCodec(layout).frame_size  # not yet read by the recorder
     print(accepted, in_pipe, flush=True)
-    if victims == "group":
+    if victims == "group":  # a power cut: the recorder too, in its own process group
+        os.kill(rec.pid, signal.SIGKILL)
         os.killpg(os.getpgrp(), signal.SIGKILL)
     os.kill(os.getpid(), signal.SIGKILL)
 

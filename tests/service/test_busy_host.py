@@ -5,6 +5,7 @@ into it — still trips the e-stop within the configured silence, with two CPU h
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -21,7 +22,9 @@ from firmware_host.service import Service, walk_when_standing
 from firmware_host.service_io import ServiceLinks
 from firmware_host.simulation import SimulatedRobot
 
-BOUND = 25  # ticks of silence before a joint is lost: 0.1 s at the quadruped's 250 Hz
+RATE_HZ = 250.0  # the shipped quadruped's loop
+BOUND = 25  # ticks of silence before a joint is lost: 0.1 s at 250 Hz
+SILENT_S = BOUND / RATE_HZ
 
 
 def _hogs(count: int, cpus: set[int] | None = None) -> list[subprocess.Popen[bytes]]:
@@ -65,7 +68,7 @@ def _fault_mid_walk(
                 undo(robot)
             marks["undone"] = service.tick
 
-    description = shipped("quadruped", faults=FaultPolicy(silent_ticks_to_estop=BOUND))
+    description = shipped("quadruped", faults=FaultPolicy(silent_seconds_to_estop=SILENT_S))
     run = run_sim(description, duration=5.0, script=walk_when_standing("walk"), during=during)
     return run, marks
 
@@ -102,7 +105,7 @@ def test_a_device_the_host_starves_is_reported_as_host_too_busy() -> None:
     assert "acted" in marks and "estop" in marks, (run.summary.faults, run.modes)
     assert marks["estop"] - marks["acted"] <= BOUND + 3
     fault = run.summary.faults[0]
-    assert fault.startswith("host too busy: no reply from "), run.summary.faults
+    assert re.match(r"[A-Z]{2}_\w+: no reply for [\d.]+ s; host too busy \(", fault), fault
     assert "a device thread waited" in fault
 
 
@@ -116,7 +119,8 @@ def test_a_stopped_device_process_trips_in_time_on_a_loaded_host_and_is_blamed()
     assert "acted" in marks and "estop" in marks, (run.summary.faults, run.modes)
     assert marks["estop"] - marks["acted"] <= BOUND + 3
     (fault,) = run.summary.faults
-    assert fault.startswith("no reply from "), fault
+    assert re.match(r"[A-Z]{2}_\w+: no reply for ", fault), fault
+    assert "host too busy" not in fault
 
 
 @pytest.mark.slow
@@ -127,14 +131,15 @@ def test_an_injected_silence_trips_in_time_on_a_loaded_host() -> None:
     )
     assert "acted" in marks and "estop" in marks, (run.summary.faults, run.modes)
     assert marks["estop"] - marks["acted"] <= BOUND + 3
-    assert run.summary.faults == ["no reply from RL_knee"]
+    (fault,) = run.summary.faults
+    assert re.fullmatch(r"RL_knee: no reply for [\d.]+ s", fault), fault
 
 
 @pytest.mark.slow
 @pytest.mark.usefixtures("two_hogs")
 def test_a_killed_device_process_trips_in_time_on_a_loaded_host() -> None:
     marks: dict[str, int] = {}
-    description = shipped("quadruped", faults=FaultPolicy(silent_ticks_to_estop=BOUND))
+    description = shipped("quadruped", faults=FaultPolicy(silent_seconds_to_estop=SILENT_S))
     with SimulatedRobot(description) as robot:
         walk = walk_when_standing("walk")
 
@@ -153,5 +158,5 @@ def test_a_killed_device_process_trips_in_time_on_a_loaded_host() -> None:
     assert "acted" in marks and "estop" in marks, summary.faults
     assert marks["estop"] - marks["acted"] <= BOUND + 3
     (fault,) = summary.faults
-    assert fault.startswith("no reply from "), fault
+    assert re.match(r"[A-Z]{2}_\w+: ", fault) and "host too busy" not in fault, fault
     assert summary.final_mode == "estop"

@@ -98,7 +98,7 @@ def _push_when_walking(robot: SimulatedRobot, after: float, velocity: float
 def test_a_hard_push_topples_the_physics_quadruped_and_the_summary_says_so(
         tmp_path: Path) -> None:
     description = replace(load_description(shipped_description_path("quadruped")),
-                          faults=FaultPolicy(silent_ticks_to_estop=1000))
+                          faults=FaultPolicy(silent_seconds_to_estop=4.0))
     record = tmp_path / "fall.mcap"
     links = open_links(description, network=False, record=str(record), echo_log=False)
     try:
