@@ -31,8 +31,11 @@ def corrupted(draw: st.DrawFn) -> bytes:
     kind = draw(st.sampled_from(["checksum", "length", "id"]))
     if kind == "checksum":
         body[1] = len(body)
-        bad = (checksum(bytes(body)) + draw(st.integers(1, 255))) & 0xFF
-        tail = bytes([bad]) if bad != 0x55 else bytes([bad ^ 1])
+        good = checksum(bytes(body))
+        bad = (good + draw(st.integers(1, 255))) & 0xFF
+        # Neither a header byte nor, after avoiding one, the right checksum (bad ^ 1 was:
+        # the generator once made a valid frame and called it corrupted).
+        tail = bytes([next(c for c in (bad, bad ^ 1, bad ^ 2) if c not in (0x55, good))])
         return HEADER + bytes(body) + tail
     if kind == "length":
         body[1] = draw(st.sampled_from([0, 1, 2, 8, 9, 0x40, 0xFF]))
