@@ -118,7 +118,9 @@ def test_a_stopped_device_process_trips_in_time_on_a_loaded_host_and_is_blamed()
     )
     assert "acted" in marks and "estop" in marks, (run.summary.faults, run.modes)
     assert marks["estop"] - marks["acted"] <= BOUND + 3
-    (fault,) = run.summary.faults
+    # The e-stop's fault; after SIGCONT every joint answers again, so the walk-down at the
+    # end crouches from the e-stop, and a starved resumed device may fault once more there.
+    fault = run.summary.faults[0]
     assert re.match(r"[A-Z]{2}_\w+: no reply for ", fault), fault
     assert "host too busy" not in fault
 
