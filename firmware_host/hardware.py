@@ -233,6 +233,21 @@ class Hardware:
                     lost.append(DeviceFault(name, f"no reply for {silent_for:.3f} s"))
         return lost
 
+    def bus_answered_others_after(self, joint: str) -> bool:
+        """True when ``joint``'s bus answered another joint well after (half the silence
+        rule after) ``joint``'s oldest unanswered request, as of the last :meth:`collect`.
+        The device side was running then and served later requests but not this one, so
+        the silence is the joint's own, however loaded the host: a starved device serves
+        its requests in order when it runs, and a starved host asks nobody."""
+        for bus in self.buses:
+            if joint not in bus.joint_names:
+                continue
+            seen, waiting, _ = bus.silence()
+            mine = bus.joint_names.index(joint)
+            others = np.delete(seen, mine)
+            return bool(np.any(others > waiting[mine] + self._silent_s / 2))
+        raise KeyError(joint)
+
     def imu_fault(self) -> DeviceFault | None:
         """Why the last :meth:`collect` had no fresh attitude, worded like a joint's fault;
         None when it had one (or there is no IMU)."""

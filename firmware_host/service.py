@@ -356,12 +356,19 @@ class Service:
 
     def _blame(self, lost: Sequence[DeviceFault]) -> list[DeviceFault]:
         """The joints gone quiet, and "host too busy" beside each if the host, not the
-        devices, is the likelier cause (:func:`~firmware_host.hostload.host_too_busy`)."""
+        device, is the likelier cause (:func:`~firmware_host.hostload.host_too_busy`) —
+        never beside a joint whose bus kept answering the others after its request
+        (:meth:`~firmware_host.hardware.Hardware.bus_answered_others_after`)."""
         evidence = self._host_load.evidence(self.now)
         if not host_too_busy(evidence):
             return list(lost)
         why = f"host too busy ({describe(evidence)})"
-        return [DeviceFault(f.joint, f"{f.reason}; {why}") for f in lost]
+        return [
+            f
+            if self.hardware.bus_answered_others_after(f.joint)
+            else DeviceFault(f.joint, f"{f.reason}; {why}")
+            for f in lost
+        ]
 
     def _fault(self, faults: Sequence[DeviceFault]) -> None:
         text = "; ".join(map(str, faults))

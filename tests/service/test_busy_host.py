@@ -137,6 +137,43 @@ def test_an_injected_silence_trips_in_time_on_a_loaded_host() -> None:
     assert re.fullmatch(r"RL_knee: no reply for [\d.]+ s", fault), fault
 
 
+ACTS = {
+    "injected silence": lambda robot: robot.request(
+        "inject", bus="leg2", fault="silent", can_id=3, silent=True
+    ),
+    "stopped device process": lambda robot: os.kill(_world(robot), signal.SIGSTOP),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("act", ACTS)
+def test_a_bus_that_answers_the_others_is_told_from_a_device_side_that_stopped(act: str) -> None:
+    """The rule that keeps "host too busy" off a joint whose own device went quiet: its bus
+    answered the other joints after its request; a stopped device side answers nobody."""
+    seen: dict[str, bool] = {}
+
+    def during(robot: SimulatedRobot, service: Service) -> None:
+        if service.mode.value == "walk" and service.t > 2.5 and "acted" not in seen:
+            ACTS[act](robot)
+            seen["acted"] = True
+        if service.mode.value == "estop" and "lost" not in seen:
+            seen["lost"] = True
+            seen.update(
+                (f.joint, service.hardware.bus_answered_others_after(f.joint))
+                for f in service.hardware.lost_joints()
+            )
+            if act == "stopped device process":
+                os.kill(_world(robot), signal.SIGCONT)
+
+    description = shipped("quadruped", faults=FaultPolicy(silent_seconds_to_estop=SILENT_S))
+    run_sim(description, duration=4.0, script=walk_when_standing("walk"), during=during)
+    lost = {joint: answered for joint, answered in seen.items() if joint not in ("acted", "lost")}
+    if act == "injected silence":
+        assert lost == {"RL_knee": True}
+    else:
+        assert lost and not any(lost.values()), lost
+
+
 @pytest.mark.slow
 @pytest.mark.usefixtures("two_hogs")
 def test_a_killed_device_process_trips_in_time_on_a_loaded_host() -> None:
