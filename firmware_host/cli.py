@@ -21,27 +21,31 @@ import sys
 from collections.abc import Sequence
 
 from firmware_host import __version__
+from firmware_host.extras import MissingExtraError, missing_extra
 
-# Order here is the order ``gaitd --help`` lists the verbs in.
-VERB_MODULES: tuple[str, ...] = (
-    "firmware_host.verbs.run",
-    "firmware_host.verbs.sim",
-    "firmware_host.verbs.cmd",
-    "firmware_host.verbs.watch",
-    "firmware_host.verbs.list",
-    "firmware_host.verbs.log",
-    "firmware_host.verbs.plot",
-    "firmware_host.verbs.replay",
-    "firmware_host.verbs.check_config",
-    "firmware_host.verbs.servo",
-    "firmware_host.verbs.calibrate",
-    "firmware_host.verbs.tune",
-    "firmware_host.verbs.bench",
-    "firmware_host.verbs.demo",
-)
+# verb -> its module; the order here is the order ``gaitd --help`` lists them in.
+VERBS: dict[str, str] = {
+    "run": "firmware_host.verbs.run",
+    "sim": "firmware_host.verbs.sim",
+    "cmd": "firmware_host.verbs.cmd",
+    "watch": "firmware_host.verbs.watch",
+    "list": "firmware_host.verbs.list",
+    "log": "firmware_host.verbs.log",
+    "plot": "firmware_host.verbs.plot",
+    "replay": "firmware_host.verbs.replay",
+    "check-config": "firmware_host.verbs.check_config",
+    "servo": "firmware_host.verbs.servo",
+    "calibrate": "firmware_host.verbs.calibrate",
+    "tune": "firmware_host.verbs.tune",
+    "bench": "firmware_host.verbs.bench",
+    "demo": "firmware_host.verbs.demo",
+}
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The whole command line, or with ``only``, the top level and that one verb: a verb
+    imports what it runs on (MuJoCo, matplotlib, the drivers), and ``gaitd cmd`` should
+    not pay a second for the twin it never uses."""
     parser = argparse.ArgumentParser(
         prog="gaitd",
         description=(
@@ -51,18 +55,31 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"gaitd {__version__}")
     subparsers = parser.add_subparsers(dest="verb", metavar="VERB")
-    for module_name in VERB_MODULES:
-        importlib.import_module(module_name).register(subparsers)
+    for name, module_name in VERBS.items():
+        if only is None or name == only:
+            importlib.import_module(module_name).register(subparsers)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if args.verb is None:
-        parser.print_help()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    verb = next((a for a in argv if not a.startswith("-")), None)
+    try:
+        parser = build_parser(verb if verb in VERBS else None)
+        args = parser.parse_args(argv)
+        if args.verb is None:
+            parser.print_help()
+            return 2
+        exit_code: int = args.func(args)
+    except MissingExtraError as err:
+        print(f"gaitd: {err}", file=sys.stderr)
         return 2
-    exit_code: int = args.func(args)
+    except ModuleNotFoundError as err:
+        missing = missing_extra(err, f"gaitd {verb}")
+        if missing is None:
+            raise
+        print(f"gaitd: {missing}", file=sys.stderr)
+        return 2
     return exit_code
 
 

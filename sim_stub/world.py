@@ -41,8 +41,6 @@ from sim_stub.plant import BodyState, KinematicPlant, Plant
 from sim_stub.pose import PosePublisher
 from sim_stub.socketcand import HOST, SocketcandServer
 from sim_stub.terrain import terrain_named
-from sim_stub.twin.model import build_twin
-from sim_stub.twin.plant import TwinPlant
 
 FloatArray = npt.NDArray[np.float64]
 _channel_numbers = itertools.count()
@@ -250,10 +248,11 @@ class SimWorld:
     def push(self, velocity: tuple[float, float, float]) -> None:
         """Push the body: add ``velocity`` (vx, vy, vz) [m/s, world frame] to its trunk
         (:meth:`sim_stub.twin.plant.TwinPlant.push`); only the physics body can be pushed."""
-        if not isinstance(self._plant, TwinPlant):
+        push = getattr(self._plant, "push", None)
+        if push is None:
             raise ValueError("only the physics body (plant 'mujoco') can be pushed")
         with self._lock:
-            self._plant.push(velocity)
+            push(velocity)
 
     # ----------------------------------------------------------------- faults
     def inject(self, bus: str, fault: str, **kwargs: Any) -> None:
@@ -281,6 +280,10 @@ def _plant(spec: WorldSpec, n_joints: int) -> Plant:
     if len(spec.joint_limits) != n_joints:
         raise ValueError(f"the mujoco plant needs limits for all {n_joints} joints, "
                          f"got {len(spec.joint_limits)}")
+    # Imported here: MuJoCo is the optional "twin" extra, and the kinematic world needs none.
+    from sim_stub.twin.model import build_twin  # noqa: PLC0415
+    from sim_stub.twin.plant import TwinPlant  # noqa: PLC0415
+
     limits = dict(enumerate(spec.joint_limits))
     actuator = dict(spec.actuator) if isinstance(spec.actuator, tuple) else spec.actuator
     return TwinPlant(build_twin(spec.kind, legs, limits, n_joints, body=spec.body,

@@ -14,6 +14,7 @@ from firmware_host.description.load import (
     shipped_description_path,
 )
 from firmware_host.description.reader import ConfigError
+from firmware_host.extras import MissingExtraError, require
 from firmware_host.link.cliargs import add_robot_link_arguments, robot_link_overrides
 from firmware_host.link.errors import LinkError
 from firmware_host.runner import open_links, print_summary, run_service
@@ -112,7 +113,9 @@ def _run(args: argparse.Namespace) -> int:
             raise ConfigError(str(path), "--duration", "must be a positive number of seconds")
         if args.terrain not in TERRAINS and not args.physics:
             raise ValueError(f"--terrain {args.terrain} needs --physics")
-    except (ConfigError, ValueError) as err:
+        if args.physics:
+            require("mujoco", "gaitd sim --physics")
+    except (ConfigError, ValueError, MissingExtraError) as err:
         print(f"gaitd sim: {err}", file=sys.stderr)
         return 2
     # python-can's socketcand client warns about every TCP read that splits a frame.

@@ -81,7 +81,9 @@ def test_servo_that_stops_answering_is_reported_within_a_few_ticks(
     last = run_ticks([bus], 5, PERIOD, first=first + ticks)[0]
     serve_until([bus], time.monotonic() + 3 * TIMEOUT)
     assert all(h.responding for h in _others(bus)), bus.health
-    reached = np.array([s.position_units for s in sim.servos])
+    # Each move takes its move time, and on a loaded host the last batch may reach the
+    # servos late: compare where they come to rest, not where they are on the way.
+    reached = np.array([_settled(s) for s in sim.servos])
     others = [i for i in range(6) if i != FAULTY - 1]
     expected = bus._map.to_units(last)
     assert np.abs(reached[others] - expected[others]).max() <= 1.0, "others keep being driven"
