@@ -126,6 +126,7 @@ def test_the_service_shape_the_issue_asks_for() -> None:
     assert "dialout" in _one("SupplementaryGroups").split()
     stop_s = int(_one("TimeoutStopSec").removesuffix("s"))
     assert stop_s >= 10  # the walk-down on SIGTERM: stop, stand, rest, unload
+    assert _one("KillMode") == "mixed"  # the recorder child records that walk-down
 
 
 def test_the_unit_still_permits_fifo_mlock_serial_and_can() -> None:
