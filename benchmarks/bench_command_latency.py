@@ -97,7 +97,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     try:
         with SimulatedRobot(description) as sim:
-            run_service(sim.description, links, duration=count * 0.1 + 60, script=script)
+            summary = run_service(
+                sim.description, links, duration=count * 0.1 + 60, script=script
+            )
     finally:
         links.close()
         Hardware.write = original_write  # type: ignore[method-assign]
@@ -105,6 +107,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows = [json.loads(line) for line in operator.stdout.read().splitlines()]
     latency = np.array([written[r["tick"]] - r["sent"] for r in rows if r["tick"] in written])
     round_trip = np.array([r["acked"] - r["sent"] for r in rows])
+    if not len(latency) or not len(round_trip):
+        print(
+            f"no command measured: {len(rows)} acknowledged, {len(latency)} matched to a "
+            f"burst; the service ended in {summary.final_mode}, faults: "
+            f"{'; '.join(summary.faults) or 'none'}",
+            file=sys.stderr,
+        )
+        return 1
     tick_ms = 1e3 / rate
     print(
         f"command latency, quadruped sim at {rate:g} Hz, {len(latency)} commands "

@@ -165,6 +165,9 @@ def test_a_full_disk_stops_the_recorder_not_the_loop(start_recorder: Start,
                                                      tmp_path: Path) -> None:
     path = tmp_path / "full.mcap"
     rec = start_recorder(path)
+    deadline = time.monotonic() + WAIT_S
+    while not path.exists() and time.monotonic() < deadline:  # the child opens it
+        time.sleep(0.01)
     limit = path.stat().st_size + 48_000
     resource.prlimit(rec.pid, resource.RLIMIT_FSIZE, (limit, limit))
     loop = _loop(rec, rate=1000.0)
