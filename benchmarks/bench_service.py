@@ -6,7 +6,7 @@ lateness p50 / p99 / max, work time and overruns, beside a bare deadline loop do
 work at the same rates in the same run (the machine's own floor).
 
     python benchmarks/bench_service.py            # 60 s per row
-    python benchmarks/bench_service.py --quick    # 2 s per row
+    python benchmarks/bench_service.py --quick    # 2 s per row, 250 Hz only
 """
 
 from __future__ import annotations
@@ -72,22 +72,26 @@ def measure_service(
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="2 s per row instead of 60 s")
+    parser.add_argument(
+        "--quick", action="store_true", help="2 s per row instead of 60 s, 250 Hz only"
+    )
     args = parser.parse_args(argv)
     duration = 2.0 if args.quick else 60.0
+    rates = (250.0,) if args.quick else RATES_HZ
+    record_rates = (250.0,) if args.quick else (250.0, 500.0)
     logging.getLogger("can.interfaces.socketcand").setLevel(logging.ERROR)
     rows: list[tuple[str, float, LoopSnapshot]] = []
     faults = []
-    for hz in RATES_HZ:
+    for hz in rates:
         rows.append(("bare loop", hz, measure_floor(hz, duration)))
     for robot in ("hexapod", "quadruped"):
-        for hz in RATES_HZ:
+        for hz in rates:
             snapshot, fault = measure_service(robot, hz, duration)
             rows.append((f"{robot} sim", hz, snapshot))
             faults.append(f"{robot} {hz:g} Hz: faults {fault}")
     with tempfile.TemporaryDirectory() as scratch:
         for robot in ("hexapod", "quadruped"):
-            for hz in (250.0, 500.0):
+            for hz in record_rates:
                 snapshot, fault = measure_service(
                     robot, hz, duration / 2, record=Path(scratch) / f"{robot}{hz:g}.mcap"
                 )
@@ -102,7 +106,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     print(table(rows))
     print("work time (wake to end of tick) p50 / p99 / max µs:")
-    for name, hz, s in rows[len(RATES_HZ) :]:
+    for name, hz, s in rows[len(rates) :]:
         print(
             f"  {name:<14} {hz:5.0f} Hz  {s.work_p50_us:7.0f} {s.work_p99_us:7.0f} "
             f"{s.work_max_us:8.0f}"

@@ -13,7 +13,7 @@ pytestmark = pytest.mark.slow  # end-to-end: real processes, seconds of walking
 BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_service.py"
 
 
-@pytest.mark.timeout(600)  # fifteen short service runs, each with its simulator process
+@pytest.mark.timeout(600)  # six short service runs, each with its simulator process
 def test_quick_run_prints_floor_and_service_rows() -> None:
     result = subprocess.run(
         [sys.executable, str(BENCH), "--quick"],
@@ -25,10 +25,12 @@ def test_quick_run_prints_floor_and_service_rows() -> None:
     assert result.returncode == 0, result.stderr
     out = result.stdout
     for name, rows in (
-        ("bare loop", 3),
-        ("hexapod sim", 3),
-        ("quadruped sim", 3),
-        ("hexapod +record", 2),
+        ("bare loop", 1),
+        ("hexapod sim", 1),
+        ("quadruped sim", 1),
+        ("hexapod +record", 1),
+        ("quadruped +record", 1),
+        ("hexapod +zenoh", 1),
         ("quadruped +zenoh", 1),
     ):
         assert sum(line.startswith(name) for line in out.splitlines()) == rows, out
