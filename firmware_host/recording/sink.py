@@ -37,7 +37,8 @@ class SinkConfig:
     """Where and how to write. ``target`` is a ``.mcap`` path (continuations are named
     ``<stem>.001.mcap``, ...) or a directory (files ``<robot>_<UTC start>.mcap``).
     ``start_ns`` is the wall-clock time of loop time 0 [ns since the epoch]; sizes are
-    bytes, ``rotate_seconds`` seconds."""
+    bytes, ``rotate_seconds`` seconds of log time: a file holds that span of the run, however
+    late a starved recorder writes it."""
 
     target: str
     layout: RecordLayout
@@ -61,12 +62,18 @@ class McapSink:
         self._channels: dict[str, int] = {}
         self._sequence = 0
         self._chunk_open_since: float | None = None
-        self._file_opened = 0.0
+        self._file_first_ns: int | None = None  # log time of the open file's first message
         self._last_fsync = 0.0
         self._open_next()
 
     def write(self, topic: str, ns: int, message: dict[str, Any]) -> None:
         """Add one message to the current file (``ns``: log time, ns since the epoch)."""
+        first = self._file_first_ns
+        if first is not None and ns - first >= self._config.rotate_seconds * 1e9:
+            self._finish()
+            self._open_next()
+        if self._file_first_ns is None:
+            self._file_first_ns = ns
         assert self._writer is not None and self._stream is not None
         self._sequence += 1
         data = json.dumps(message, separators=(",", ":"), allow_nan=False).encode()
@@ -90,7 +97,7 @@ class McapSink:
 
     def service(self) -> None:
         """Hand written chunks to the kernel; close a chunk that has waited too long;
-        fsync now and then; rotate when the file is big or old enough. Call after each
+        fsync now and then; rotate when the file is big enough. Call after each
         batch of messages and whenever :meth:`seconds_to_flush` has passed."""
         assert self._writer is not None and self._stream is not None
         now = time.monotonic()
@@ -101,8 +108,7 @@ class McapSink:
         if now - self._last_fsync >= FSYNC_INTERVAL_S:
             os.fsync(self._stream.fileno())
             self._last_fsync = now
-        if (self._stream.tell() >= self._config.rotate_bytes
-                or now - self._file_opened >= self._config.rotate_seconds):
+        if self._stream.tell() >= self._config.rotate_bytes:
             self._finish()
             self._open_next()
 
@@ -170,4 +176,5 @@ class McapSink:
         stream.flush()
         self._stream, self._writer = stream, writer
         self.files.append(str(path))
-        self._file_opened = self._last_fsync = time.monotonic()
+        self._file_first_ns = None
+        self._last_fsync = time.monotonic()

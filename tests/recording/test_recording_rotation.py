@@ -78,3 +78,23 @@ def test_a_file_rotates_within_one_chunk_even_when_a_long_backlog_is_written_at_
     for name in sink.files[:-1]:
         assert 60_000 <= Path(name).stat().st_size < 60_000 + 64_000  # one chunk of slack
     assert sum(len(read_recording(name).logs) for name in sink.files) == 3000
+
+
+def test_files_rotate_by_log_time_even_when_a_long_backlog_is_written_at_once(
+    tmp_path: Path, hexapod: tuple[RecordLayout, str]
+) -> None:
+    """A starved recorder writes 1.2 s of the run in one go: the files still cut it into
+    0.4 s spans of log time, not by when the recorder got round to it."""
+    layout, toml = hexapod
+    sink = McapSink(SinkConfig(str(tmp_path / "run.mcap"), layout, toml, "test", 0,
+                               rotate_bytes=1 << 40, rotate_seconds=0.4, chunk_size=16_384))
+    for k in range(600):  # 1.2 s at 500 Hz, no service() in between
+        sink.write("/log", k * 2_000_000, log_message(k * 2_000_000, 2, "test", f"tick {k}"))
+    sink.close()
+    spans = []
+    for name in sink.files:
+        times = [log.t for log in read_recording(name).logs]
+        spans.append((min(times), max(times)))
+    assert len(sink.files) == 3
+    assert all(last - first < 0.4 for first, last in spans), spans
+    assert sum(len(read_recording(name).logs) for name in sink.files) == 600
