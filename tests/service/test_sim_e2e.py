@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -47,10 +48,21 @@ def _measured_lags(times: np.ndarray, signals: np.ndarray, omega: float) -> np.n
 CASES = [("hexapod", "tripod"), ("hexapod", "wave"), ("quadruped", "walk"), ("quadruped", "trot")]
 
 
+@functools.cache
+def _walk(robot: str, gait: str | None = None) -> SimRun:
+    """One run per robot and gait (``None``: the robot's default) for every test that reads
+    it: power-up, stand-up, a walk long enough to settle and measure, walk-down. It runs in
+    the first test that asks, so that test's leak check covers the simulator."""
+    description = shipped(robot)
+    if gait is None:
+        return _walk(robot, description.default_gait)
+    return run_sim(description, duration=9.0, script=walk_when_standing(gait))
+
+
 @pytest.mark.parametrize(("robot", "gait"), CASES)
 def test_commanded_gait_arrives_at_the_devices(robot: str, gait: str) -> None:
-    description = shipped(robot)
-    run = run_sim(description, duration=9.0, script=walk_when_standing(gait))
+    run = _walk(robot, gait)
+    description = run.description
     assert run.summary.faults == [] and run.summary.final_mode == "unloaded"
     walk_start, walk_end = _mode_span(run, "walk")
     # Let the gait change settle (the paper: ≈ 2 s), then measure the phase relations.
@@ -68,8 +80,8 @@ def test_commanded_gait_arrives_at_the_devices(robot: str, gait: str) -> None:
 
 @pytest.mark.parametrize("robot", ["hexapod", "quadruped"])
 def test_limits_hold_and_standup_starts_where_the_joints_are(robot: str) -> None:
-    description = shipped(robot)
-    run = run_sim(description, duration=3.0, script=walk_when_standing(description.default_gait))
+    run = _walk(robot)
+    description = run.description
     lower = np.array([j.lower for j in description.joints])
     upper = np.array([j.upper for j in description.joints])
     assert np.all(run.joints >= lower - QUANTUM) and np.all(run.joints <= upper + QUANTUM)
@@ -92,8 +104,7 @@ def test_limits_hold_and_standup_starts_where_the_joints_are(robot: str) -> None
 
 @pytest.mark.parametrize("robot", ["hexapod", "quadruped"])
 def test_walk_down_ends_unloaded(robot: str) -> None:
-    description = shipped(robot)
-    run = run_sim(description, duration=3.0, script=walk_when_standing(description.default_gait))
+    run = _walk(robot)
     order = [m for _, m in run.modes]
     assert order[:4] == ["init", "standup", "stand", "walk"]
     assert order[4:] == ["stopping", "stand", "rest"]

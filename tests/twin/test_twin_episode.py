@@ -10,8 +10,11 @@ from controllers.gaits import gaits_for
 from controllers.locomotion import Command, FeedbackGains, Locomotion
 from sim_stub.twin.batch import TwinBatch
 
+SLOW = pytest.mark.slow  # the quadruped is controlled at 250 Hz, the hexapod at 50: 5x the steps
 GAITS = [("hexapod", "tripod"), ("hexapod", "tetrapod"), ("hexapod", "wave"),
-         ("quadruped", "walk"), ("quadruped", "trot"), ("quadruped", "gallop")]
+         pytest.param("quadruped", "walk", marks=SLOW),
+         pytest.param("quadruped", "trot", marks=SLOW),
+         pytest.param("quadruped", "gallop", marks=SLOW)]
 
 
 def _same(a: EpisodeResult, b: EpisodeResult) -> bool:
@@ -30,6 +33,7 @@ def test_each_gait_walks_forward_without_falling_on_flat_ground(robot: str, gait
     assert result.times.shape == (ticks,) and result.x.shape == result.pitch.shape == (1, ticks)
 
 
+@pytest.mark.slow
 def test_same_seed_same_trajectory_other_seed_other_ground() -> None:
     gains = FeedbackGains(np.array([0.2, 0.9]), np.array([0.3, 0.5]), np.array([0.1, 0.3]))
     first = run_episodes("quadruped", "trot", gains, 2, 1.0, seed=3, terrain="rough")
@@ -48,6 +52,7 @@ def test_each_row_is_the_episode_it_would_be_alone() -> None:
     assert np.abs(both.pitch[0] - both.pitch[1]).max() > 1e-3  # the gains matter
 
 
+@pytest.mark.slow
 def test_thread_count_does_not_change_the_result() -> None:
     layout = layout_of("hexapod")
     twin = twin_of("hexapod", layout, terrain="rough", seed=1)
@@ -65,6 +70,7 @@ def test_thread_count_does_not_change_the_result() -> None:
     np.testing.assert_array_equal(runs[0][1], runs[1][1])
 
 
+@pytest.mark.slow
 def test_vestibular_feedback_steadies_the_quadruped_walk() -> None:
     """RG-CPG against GD-CPG (§5.4): the Table IV gains shrink the roll range."""
     with_feedback = run_episodes("quadruped", "walk", None, 1, 6.0)
@@ -73,6 +79,7 @@ def test_vestibular_feedback_steadies_the_quadruped_walk() -> None:
     assert with_feedback.forward_speed[0] > without.forward_speed[0]
 
 
+@pytest.mark.slow
 def test_the_matsuoka_baseline_runs_in_the_same_episodes() -> None:
     matsuoka = run_episodes("quadruped", "trot", None, 2, 4.0, controller="matsuoka")
     gdcpg = run_episodes("quadruped", "trot", None, 2, 4.0, feedback=False)
