@@ -50,7 +50,7 @@ CASES = [("hexapod", "tripod"), ("hexapod", "wave"), ("quadruped", "walk"), ("qu
 
 @functools.cache
 def _walk(robot: str, gait: str | None = None) -> SimRun:
-    """One run per robot and gait (``None``: the robot's default) for every test that reads
+    """One run per robot and gait (``None``: the robot's default) for the tests that read
     it: power-up, stand-up, a walk long enough to settle and measure, walk-down. It runs in
     the first test that asks, so that test's leak check covers the simulator."""
     description = shipped(robot)
@@ -104,7 +104,8 @@ def test_limits_hold_and_standup_starts_where_the_joints_are(robot: str) -> None
 
 @pytest.mark.parametrize("robot", ["hexapod", "quadruped"])
 def test_walk_down_ends_unloaded(robot: str) -> None:
-    run = _walk(robot)
+    description = shipped(robot)
+    run = run_sim(description, duration=3.0, script=walk_when_standing(description.default_gait))
     order = [m for _, m in run.modes]
     assert order[:4] == ["init", "standup", "stand", "walk"]
     assert order[4:] == ["stopping", "stand", "rest"]
