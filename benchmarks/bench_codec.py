@@ -37,8 +37,7 @@ from drivers.lx224.protocol import decode_reply, encode_reply, encode_request
 from drivers.lx224.timing import MOVE_BYTES, READ_REPLY_BYTES, byte_time
 from drivers.lx224.wire import parse_frames
 from drivers.mit_can.budget import frame_bits
-from drivers.mit_can.codec import pack_command, pack_reply, unpack_reply
-from drivers.mit_can.driver import _Encoder
+from drivers.mit_can.codec import CommandEncoder, pack_command, pack_reply, unpack_reply
 from drivers.mit_can.health import MotorTrack
 from drivers.mit_can.models import MotorJoint
 
@@ -71,7 +70,7 @@ def mit_rows(blocks: int, rng: np.random.Generator) -> list[tuple[str, np.ndarra
     kd = rng.uniform(0.0, 5.5, n).tolist()
     t = rng.uniform(-20.0, 20.0, n).tolist()
     inputs = list(zip(q, v, kp, kd, t, strict=True))
-    frame = _Encoder(joint).frame
+    frame = CommandEncoder(joint).frame
 
     def encode_fast() -> None:
         for a, b, c, d, e in inputs:

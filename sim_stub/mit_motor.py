@@ -44,7 +44,7 @@ import can
 
 from drivers.mit_can.codec import (
     COMMAND_LENGTH,
-    Command,
+    MitCommand,
     Special,
     pack_reply,
     parse_special,
@@ -62,7 +62,7 @@ from drivers.mit_can.models import MotorLimits, limits_for
 _SUBSTEP = 0.0005  # [s] integration step of the joint dynamics
 _MAX_GAP = 1.0  # [s] longer gaps between two steps are integrated as this long
 _POLL = 0.001  # [s] how often the serving thread wakes without traffic
-_IDLE = Command(position=0.0, velocity=0.0, kp=0.0, kd=0.0, torque=0.0)
+_IDLE = MitCommand(position=0.0, velocity=0.0, kp=0.0, kd=0.0, torque=0.0)
 
 BusError = Literal["bus_off", "restarted", "error_passive", "error_active", "ack"]
 _ERROR_FRAMES: dict[str, tuple[int, int]] = {  # kind → (class bits, data[1])

@@ -15,15 +15,34 @@ Reply, motor → host (ID = CAN_MASTER, 6 bytes; CubeMars AK firmware adds 2)::
 
 Special frames are ``FF FF FF FF FF FF FF`` followed by ``FC`` (enter motor mode), ``FD``
 (exit motor mode) or ``FE`` (set the current position as zero).
+
+One encoder and one decoder per frame type:
+
+============  =========================================  ==========================
+frame         host side (the driver's fast path)         motor side (``sim_stub``)
+============  =========================================  ==========================
+command       :class:`CommandEncoder` (joint units)       :func:`unpack_command`
+reply         :class:`ReplyDecoder` (joint units)         :func:`pack_reply`
+============  =========================================  ==========================
+
+:func:`pack_command` / :func:`pack_joint_command` and :func:`unpack_reply` are the
+spec-literal definitions of the host side, written as the firmware's ``math_ops.c`` and the
+byte table read; the fast classes precompute their constants, evaluate the very same
+floating-point expressions (so their output is bit-identical, which the property tests in
+``tests/mit_can/test_mitcan_codec.py`` check) and are what the driver uses. They stay
+scalar: a bus carries three motors, too few for numpy's per-call overhead to pay.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from enum import IntEnum
 
-from drivers.mit_can.models import MotorLimits
+import numpy as np
+
+from drivers.mit_can.models import MotorJoint, MotorLimits
 
 P_BITS = 16
 V_BITS = 12
@@ -34,6 +53,12 @@ COMMAND_LENGTH = 8
 REPLY_LENGTHS = (6, 8)
 
 _SPECIAL_PREFIX = b"\xff" * 7
+_P_CODES = float((1 << P_BITS) - 1)  # the (1 << bits) − 1 of math_ops.c, as the float it becomes
+_V_CODES = float((1 << V_BITS) - 1)
+_KP_CODES = float((1 << KP_BITS) - 1)
+_KD_CODES = float((1 << KD_BITS) - 1)
+_T_CODES = float((1 << T_BITS) - 1)
+
 # A command with every other field at its maximum and torque code 0xFFC–0xFFE would read
 # as a special frame; its torque code is lowered to this (1–3 LSB, < 0.03 N·m at T_MAX 18).
 _T_CODE_BELOW_SPECIAL = 0xFFB
@@ -59,8 +84,8 @@ class Special(IntEnum):
 
 
 @dataclass(frozen=True)
-class Command:
-    """A decoded command frame, motor units."""
+class MitCommand:
+    """The content of one command frame (the data of a ``can.Message``), motor units."""
 
     position: float
     velocity: float
@@ -70,8 +95,8 @@ class Command:
 
 
 @dataclass(frozen=True)
-class Reply:
-    """A decoded reply frame, motor units.
+class MitReply:
+    """The content of one reply frame (the data of a ``can.Message``), motor units.
 
     ``position_code`` is the raw 16-bit position field, kept so the driver can unwrap
     exactly. ``temperature`` [°C] and ``error_code`` exist only in 8-byte replies.
@@ -117,21 +142,33 @@ def encode(x: float, lo: float, hi: float, bits: int) -> int:
 
 
 def pack_command_codes(p: int, v: int, kp: int, kd: int, t: int) -> bytes:
-    """Pack already-encoded fields (p 16 bit, the others 12 bit) into a command frame.
+    """Pack already-encoded fields (p 16 bit, the others 12 bit) into a command frame, byte
+    by byte as the table of docs/ref/mit-can.md §1 lays them out.
 
     If the result would be a special frame (every field at its maximum), the torque code
     is lowered so that the motor still reads it as a command.
     """
-    word = (p << 48) | (v << 36) | (kp << 24) | (kd << 12)
-    if word == _ALL_MAX_BUT_TORQUE and 0xFFC <= t <= 0xFFE:
+    if p == 0xFFFF and v == kp == kd == 0xFFF and 0xFFC <= t <= 0xFFE:
         t = _T_CODE_BELOW_SPECIAL
-    return (word | t).to_bytes(8, "big")
+    return bytes(
+        (
+            p >> 8,
+            p & 0xFF,
+            v >> 4,
+            ((v & 0xF) << 4) | (kp >> 8),
+            kp & 0xFF,
+            kd >> 4,
+            ((kd & 0xF) << 4) | (t >> 8),
+            t & 0xFF,
+        )
+    )
 
 
 def pack_command(
     limits: MotorLimits, *, position: float, velocity: float, kp: float, kd: float, torque: float
 ) -> bytes:
-    """Build a command frame; every field is clamped to its range of ``limits`` first."""
+    """Build a command frame in motor units; every field is clamped to its range of
+    ``limits`` first. The spec-literal reference (tests build motor-unit frames with it)."""
     return pack_command_codes(
         encode(position, -limits.p_max, limits.p_max, P_BITS),
         encode(velocity, -limits.v_max, limits.v_max, V_BITS),
@@ -141,7 +178,137 @@ def pack_command(
     )
 
 
-def unpack_command(limits: MotorLimits, data: bytes) -> Command:
+@functools.cache
+def position_code_band(joint: MotorJoint) -> tuple[int, int]:
+    """The lowest and highest position code whose decoded joint angle lies inside the
+    joint's limits (the firmware's decoding, :func:`uint_to_float`, then
+    :meth:`MotorJoint.to_joint`), found by decoding all 65 536. Reference for
+    :class:`CommandEncoder`, which finds the same band by a local search; ValueError if no
+    code is inside."""
+    p_max = joint.motor_limits.p_max
+    codes = np.arange(1 << P_BITS)
+    # uint_to_float over every code; numpy rounds each operation as Python floats do.
+    angles = joint.zero_offset + joint.sign * (codes * (p_max - -p_max) / _P_CODES + -p_max)
+    inside = np.flatnonzero((joint.lower <= angles) & (angles <= joint.upper))
+    if inside.size == 0:
+        raise ValueError(f"joint {joint.name!r}: limits narrower than one position code")
+    return int(inside[0]), int(inside[-1])
+
+
+def pack_joint_command(
+    joint: MotorJoint, *, position: float, velocity: float, kp: float, kd: float, torque: float
+) -> bytes:
+    """The command frame for joint-unit targets, spec-literal: what :class:`CommandEncoder`
+    must send, byte for byte.
+
+    ``position`` [rad] is clamped to the joint's limits and its code to
+    :func:`position_code_band`, so not even the firmware's truncation puts the target
+    outside the limits; velocity [rad/s] and torque [N·m] turn with ``joint.sign``; every
+    field is then clamped to the motor's range as in :func:`pack_command`. ±inf clamps
+    like any other out-of-range value; NaN raises ValueError.
+    """
+    lim = joint.motor_limits
+    lo, hi = position_code_band(joint)
+    q = min(max(position, joint.lower), joint.upper)
+    p = min(max(encode(joint.to_motor(q), -lim.p_max, lim.p_max, P_BITS), lo), hi)
+    return pack_command_codes(
+        p,
+        encode(joint.sign * velocity, -lim.v_max, lim.v_max, V_BITS),
+        encode(kp, 0.0, lim.kp_max, KP_BITS),
+        encode(kd, 0.0, lim.kd_max, KD_BITS),
+        encode(joint.sign * torque, -lim.t_max, lim.t_max, T_BITS),
+    )
+
+
+class CommandEncoder:
+    """Joint-unit targets → command frame for one motor: the driver's fast path.
+
+    Byte-identical to :func:`pack_joint_command` for every input, NaN included (it raises
+    ValueError, from ``int()``): the same expressions, with the ranges and the position
+    code band worked out once. If-chains rather than min/max (half the time in CPython),
+    and one integer word instead of eight bytes.
+    """
+
+    __slots__ = (
+        "kd_max",
+        "kp_max",
+        "lower",
+        "p_hi",
+        "p_lo",
+        "p_max",
+        "p_span",
+        "sign",
+        "t_max",
+        "t_span",
+        "upper",
+        "v_max",
+        "v_span",
+        "zero",
+    )
+
+    def __init__(self, joint: MotorJoint) -> None:
+        lim = joint.motor_limits
+        self.sign = joint.sign
+        self.zero = joint.zero_offset
+        self.lower, self.upper = joint.lower, joint.upper
+        # (hi − lo) of math_ops.c for the symmetric ranges: p_max − (−p_max), exactly.
+        self.p_max, self.p_span = lim.p_max, lim.p_max - -lim.p_max
+        self.v_max, self.v_span = lim.v_max, lim.v_max - -lim.v_max
+        self.t_max, self.t_span = lim.t_max, lim.t_max - -lim.t_max
+        self.kp_max, self.kd_max = lim.kp_max, lim.kd_max
+
+        def inside(code: int) -> bool:
+            q = joint.to_joint(uint_to_float(code, -lim.p_max, lim.p_max, P_BITS))
+            return 0 <= code <= 0xFFFF and joint.lower <= q <= joint.upper
+
+        # Decoding is monotonic in the code: search a few codes around each limit's code.
+        a, b = sorted(self._raw_p_code(q) for q in (joint.lower, joint.upper))
+        lo = next((c for c in range(a - 2, a + 3) if inside(c)), None)
+        hi = next((c for c in range(b + 2, b - 3, -1) if inside(c)), None)
+        if lo is None or hi is None or lo > hi:
+            raise ValueError(f"joint {joint.name!r}: limits narrower than one position code")
+        self.p_lo, self.p_hi = lo, hi
+
+    def _raw_p_code(self, q: float) -> int:
+        return int((self.sign * (q - self.zero) + self.p_max) * _P_CODES / self.p_span)
+
+    def frame(self, q: float, v: float, kp: float, kd: float, t: float) -> bytes:
+        """Command frame for joint position ``q`` [rad], velocity ``v`` [rad/s], gains
+        ``kp`` [N·m/rad] / ``kd`` [N·m·s/rad] and feed-forward torque ``t`` [N·m]."""
+        s = self.sign
+        if q < self.lower:  # clamping q first keeps huge values finite in the scaling
+            q = self.lower
+        elif q > self.upper:
+            q = self.upper
+        p = int((s * (q - self.zero) + self.p_max) * _P_CODES / self.p_span)
+        if p < self.p_lo:
+            p = self.p_lo
+        elif p > self.p_hi:
+            p = self.p_hi
+        m, x = self.v_max, s * v
+        if x < -m:
+            x = -m
+        elif x > m:
+            x = m
+        word = (p << 48) | (int((x + m) * _V_CODES / self.v_span) << 36)
+        m = self.kp_max
+        kp = 0.0 if kp < 0.0 else m if kp > m else kp
+        word |= int(kp * _KP_CODES / m) << 24
+        m = self.kd_max
+        kd = 0.0 if kd < 0.0 else m if kd > m else kd
+        word |= int(kd * _KD_CODES / m) << 12
+        m, x = self.t_max, s * t
+        if x < -m:
+            x = -m
+        elif x > m:
+            x = m
+        t_code = int((x + m) * _T_CODES / self.t_span)
+        if 0xFFC <= t_code <= 0xFFE and word == _ALL_MAX_BUT_TORQUE:
+            t_code = _T_CODE_BELOW_SPECIAL
+        return (word | t_code).to_bytes(8, "big")
+
+
+def unpack_command(limits: MotorLimits, data: bytes) -> MitCommand:
     """Decode a command frame as the firmware's ``unpack_cmd`` does (the motor side)."""
     if len(data) != COMMAND_LENGTH:
         raise ValueError(f"an MIT command has {COMMAND_LENGTH} bytes, got {len(data)}")
@@ -150,7 +317,7 @@ def unpack_command(limits: MotorLimits, data: bytes) -> Command:
     kp = ((data[3] & 0xF) << 8) | data[4]
     kd = (data[5] << 4) | (data[6] >> 4)
     t = ((data[6] & 0xF) << 8) | data[7]
-    return Command(
+    return MitCommand(
         position=uint_to_float(p, -limits.p_max, limits.p_max, P_BITS),
         velocity=uint_to_float(v, -limits.v_max, limits.v_max, V_BITS),
         kp=uint_to_float(kp, 0.0, limits.kp_max, KP_BITS),
@@ -185,15 +352,16 @@ def pack_reply(
     return frame + bytes((temperature, error_code))
 
 
-def unpack_reply(limits: MotorLimits, data: bytes) -> Reply:
-    """Decode a 6- or 8-byte reply frame; other lengths raise ``ValueError``."""
+def unpack_reply(limits: MotorLimits, data: bytes) -> MitReply:
+    """Decode a 6- or 8-byte reply frame, spec-literal (the reference for
+    :class:`ReplyDecoder`); other lengths raise ``ValueError``."""
     if len(data) not in REPLY_LENGTHS:
         raise ValueError(f"an MIT reply has 6 or 8 bytes, got {len(data)}")
     p = (data[1] << 8) | data[2]
     v = (data[3] << 4) | (data[4] >> 4)
     t = ((data[4] & 0xF) << 8) | data[5]
     long_form = len(data) == 8
-    return Reply(
+    return MitReply(
         can_id=data[0],
         position_code=p,
         position=uint_to_float(p, -limits.p_max, limits.p_max, P_BITS),
@@ -202,6 +370,73 @@ def unpack_reply(limits: MotorLimits, data: bytes) -> Reply:
         temperature=data[6] if long_form else None,
         error_code=data[7] if long_form else None,
     )
+
+
+class ReplyDecoder:
+    """The reply frames of one motor → its latest state in joint units: the driver's fast
+    path.
+
+    Each :meth:`decode` is bit-identical to :func:`unpack_reply` followed by the joint
+    mapping (``joint.to_joint`` of the position, ``joint.sign ·`` velocity and torque),
+    with one difference the firmware forces: the 16-bit position field wraps at ±P_MAX
+    (docs/ref/mit-can.md §1 "Wrap-around"), so the position is decoded from the code
+    unwrapped across replies (each step taken as the shorter way round, so the motor must
+    move less than half the range between replies). The same expressions as the reference,
+    constants worked out once, the state kept in attributes (one call per reply, nothing
+    allocated but the floats). The frame's length is the caller's to check.
+    """
+
+    __slots__ = (
+        "_code",
+        "_raw",
+        "error_code",
+        "p_lo",
+        "p_span",
+        "position",
+        "sign",
+        "t_lo",
+        "t_span",
+        "temperature",
+        "torque",
+        "v_lo",
+        "v_span",
+        "velocity",
+        "zero",
+    )
+
+    def __init__(self, joint: MotorJoint) -> None:
+        lim = joint.motor_limits
+        self.sign = joint.sign
+        self.zero = joint.zero_offset
+        self.p_lo, self.p_span = -lim.p_max, lim.p_max - -lim.p_max
+        self.v_lo, self.v_span = -lim.v_max, lim.v_max - -lim.v_max
+        self.t_lo, self.t_span = -lim.t_max, lim.t_max - -lim.t_max
+        self.position = math.nan  # [rad], unwrapped; NaN until a reply (or after forget)
+        self.velocity = math.nan  # [rad/s]
+        self.torque = math.nan  # [N·m]
+        self.temperature: int | None = None  # [°C], 8-byte replies only
+        self.error_code = 0  # 8-byte replies only
+        self._raw = 0  # the latest raw 16-bit position code
+        self._code: int | None = None  # the latest position code, unwrapped
+
+    def forget_position(self) -> None:
+        """Restart unwrapping, e.g. after the motor's zero moved."""
+        self._code = None
+        self.position = math.nan
+
+    def decode(self, data: bytes | bytearray) -> None:
+        """Take one 6- or 8-byte reply into the attributes."""
+        raw = (data[1] << 8) | data[2]
+        code = self._code
+        code = raw if code is None else code + ((raw - self._raw + 0x8000) & 0xFFFF) - 0x8000
+        self._code, self._raw = code, raw
+        s = self.sign
+        self.position = self.zero + s * (code * self.p_span / _P_CODES + self.p_lo)
+        self.velocity = s * (((data[3] << 4) | (data[4] >> 4)) * self.v_span / _V_CODES + self.v_lo)
+        self.torque = s * ((((data[4] & 0xF) << 8) | data[5]) * self.t_span / _T_CODES + self.t_lo)
+        if len(data) == 8:
+            self.temperature = data[6]
+            self.error_code = data[7]
 
 
 def special_frame(kind: Special) -> bytes:

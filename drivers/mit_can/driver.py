@@ -24,15 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from drivers.mit_can import sequences
-from drivers.mit_can.codec import (
-    KD_BITS,
-    KP_BITS,
-    P_BITS,
-    T_BITS,
-    V_BITS,
-    pack_command_codes,
-    uint_to_float,
-)
+from drivers.mit_can.codec import CommandEncoder
 from drivers.mit_can.health import BusTrack, DriverHealth, MotorTrack
 from drivers.mit_can.models import MotorJoint
 
@@ -43,92 +35,6 @@ ArrayLike = npt.ArrayLike
 # (a 1 Mbit/s bus carries at most ~8 000 frames/s, 16 per 2 ms tick).
 MAX_FRAMES_PER_COLLECT = 64
 _finite = math.isfinite
-
-
-class _Encoder:
-    """Joint-unit command → frame for one motor, with the position code held in limits.
-
-    The position code is clamped to the codes whose decoded value lies inside the joint
-    limits, so even the firmware's truncation cannot put a target outside them. Written
-    flat because it runs once per motor per tick.
-    """
-
-    __slots__ = (
-        "k_kd",
-        "k_kp",
-        "k_p",
-        "k_t",
-        "k_v",
-        "kd_max",
-        "kp_max",
-        "lower",
-        "p_hi",
-        "p_lo",
-        "p_max",
-        "sign",
-        "t_max",
-        "upper",
-        "v_max",
-        "zero",
-    )
-
-    def __init__(self, joint: MotorJoint) -> None:
-        lim = joint.motor_limits
-        self.sign = joint.sign
-        self.zero = joint.zero_offset
-        self.lower, self.upper = joint.lower, joint.upper
-        self.p_max, self.k_p = lim.p_max, ((1 << P_BITS) - 1) / (2 * lim.p_max)
-        self.v_max, self.k_v = lim.v_max, ((1 << V_BITS) - 1) / (2 * lim.v_max)
-        self.kp_max, self.k_kp = lim.kp_max, ((1 << KP_BITS) - 1) / lim.kp_max
-        self.kd_max, self.k_kd = lim.kd_max, ((1 << KD_BITS) - 1) / lim.kd_max
-        self.t_max, self.k_t = lim.t_max, ((1 << T_BITS) - 1) / (2 * lim.t_max)
-
-        def inside(code: int) -> bool:
-            q = joint.to_joint(uint_to_float(code, -lim.p_max, lim.p_max, P_BITS))
-            return 0 <= code <= 0xFFFF and joint.lower <= q <= joint.upper
-
-        # The mapping is monotonic: search a few codes around each limit's raw code.
-        a, b = sorted(self._raw_p_code(q) for q in (joint.lower, joint.upper))
-        lo = next((c for c in range(a - 2, a + 3) if inside(c)), None)
-        hi = next((c for c in range(b + 2, b - 3, -1) if inside(c)), None)
-        if lo is None or hi is None or lo > hi:
-            raise ValueError(f"joint {joint.name!r}: limits narrower than one position code")
-        self.p_lo, self.p_hi = lo, hi
-
-    def _raw_p_code(self, q: float) -> int:
-        return int((self.sign * (q - self.zero) + self.p_max) * self.k_p)
-
-    def frame(self, q: float, v: float, kp: float, kd: float, t: float) -> bytes:
-        """Command frame for joint position ``q`` [rad], velocity ``v`` [rad/s], gains
-        ``kp`` [N·m/rad] / ``kd`` [N·m·s/rad] and feed-forward torque ``t`` [N·m]; all
-        finite, gains ≥ 0. Velocity, torque and gains are clamped to the motor's ranges.
-        (If-chains rather than min/max: half the time in CPython.)"""
-        s = self.sign
-        if q < self.lower:  # clamping q first keeps huge values finite in the scaling
-            q = self.lower
-        elif q > self.upper:
-            q = self.upper
-        p = int((s * (q - self.zero) + self.p_max) * self.k_p)
-        if p < self.p_lo:
-            p = self.p_lo
-        elif p > self.p_hi:
-            p = self.p_hi
-        m, x = self.v_max, s * v
-        if x < -m:
-            x = -m
-        elif x > m:
-            x = m
-        v_code = int((x + m) * self.k_v)
-        kp = min(kp, self.kp_max)
-        kd = min(kd, self.kd_max)
-        m, x = self.t_max, s * t
-        if x < -m:
-            x = -m
-        elif x > m:
-            x = m
-        return pack_command_codes(
-            p, v_code, int(kp * self.k_kp), int(kd * self.k_kd), int((x + m) * self.k_t)
-        )
 
 
 class MitCanDriver:
@@ -159,7 +65,7 @@ class MitCanDriver:
         self._master_id = master_id
         self._tracks = [MotorTrack(j) for j in joints]
         self._by_id = {j.can_id: t for j, t in zip(joints, self._tracks, strict=True)}
-        self._encoders = [_Encoder(j) for j in joints]
+        self._encoders = [CommandEncoder(j) for j in joints]
         self._framers = [e.frame for e in self._encoders]
         self._bus_track = BusTrack()
         self._walk_kp = [j.kp for j in joints]
@@ -178,17 +84,17 @@ class MitCanDriver:
     @property
     def positions(self) -> FloatArray:
         """Joint angles [rad], unwrapped; NaN for a motor that has never replied."""
-        return np.array([t.position for t in self._tracks])
+        return np.array([t.state.position for t in self._tracks])
 
     @property
     def velocities(self) -> FloatArray:
         """Joint velocities [rad/s]; NaN before the first reply."""
-        return np.array([t.velocity for t in self._tracks])
+        return np.array([t.state.velocity for t in self._tracks])
 
     @property
     def torques(self) -> FloatArray:
         """Joint torques [N·m] as the motors report them; NaN before the first reply."""
-        return np.array([t.torque for t in self._tracks])
+        return np.array([t.state.torque for t in self._tracks])
 
     @property
     def health(self) -> DriverHealth:
@@ -293,7 +199,7 @@ class MitCanDriver:
     def forget_positions(self) -> None:
         """Restart position unwrapping (the motors' zero moved)."""
         for track in self._tracks:
-            track.forget_position()
+            track.state.forget_position()
 
     def transact(self, frames: Sequence[bytes], timeout: float) -> list[bool]:
         """Send ``frames[i]`` to motor ``i`` and wait up to ``timeout`` [s] for every reply.

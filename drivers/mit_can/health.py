@@ -23,12 +23,11 @@ and from failed ``send``/``recv`` calls (ENOBUFS when the transmit queue is full
 from __future__ import annotations
 
 import errno
-import math
 from dataclasses import dataclass
 
 import can
 
-from drivers.mit_can.codec import P_BITS, T_BITS, V_BITS, error_name
+from drivers.mit_can.codec import ReplyDecoder, error_name
 from drivers.mit_can.models import MotorJoint
 
 SILENT_LIMIT = 3  # bursts in a row without a reply before a motor counts as not responding
@@ -95,48 +94,26 @@ class DriverHealth:
 
 
 class MotorTrack:
-    """Latest state of one motor in joint units, unwrapped, plus its reply counters."""
+    """One motor's reply counters, and in :attr:`state` its latest state in joint units."""
 
     __slots__ = (
-        "_a_p",
-        "_a_t",
-        "_a_v",
-        "_b_p",
-        "_b_t",
-        "_b_v",
-        "_code",
-        "_raw",
+        "_decode",
         "consecutive_silent",
-        "error_code",
         "expecting",
         "joint",
         "last_reply",
         "late",
         "malformed",
         "missed",
-        "position",
         "replies_this_collect",
-        "temperature",
-        "torque",
-        "velocity",
+        "state",
         "waiting_since",
     )
 
     def __init__(self, joint: MotorJoint) -> None:
         self.joint = joint
-        lim, s = joint.motor_limits, joint.sign
-        # joint value = code · a + b for each field (codec.uint_to_float, then the sign).
-        self._a_p = s * 2 * lim.p_max / ((1 << P_BITS) - 1)
-        self._b_p = joint.zero_offset - s * lim.p_max
-        self._a_v = s * 2 * lim.v_max / ((1 << V_BITS) - 1)
-        self._b_v = -s * lim.v_max
-        self._a_t = s * 2 * lim.t_max / ((1 << T_BITS) - 1)
-        self._b_t = -s * lim.t_max
-        self.position = math.nan
-        self.velocity = math.nan
-        self.torque = math.nan
-        self.temperature: int | None = None
-        self.error_code = 0
+        self.state = ReplyDecoder(joint)  # position, velocity, torque, temperature, error
+        self._decode = self.state.decode
         self.last_reply: float | None = None
         self.missed = 0
         self.late = 0
@@ -145,31 +122,13 @@ class MotorTrack:
         self.replies_this_collect = 0
         self.expecting = False  # a command was sent (or tried) since the last collect
         self.waiting_since: float | None = None  # oldest burst sent since the last reply
-        self._raw = 0  # last raw 16-bit position code
-        self._code: int | None = None  # unwrapped position code
-
-    def forget_position(self) -> None:
-        """Restart unwrapping, e.g. after the motor's zero moved."""
-        self._code = None
-        self.position = math.nan
 
     def on_reply(self, data: bytearray | bytes, now: float) -> bool:
         """Take one reply frame; ``False`` (and counted) if its length is not configured."""
         if len(data) != self.joint.reply_length:
             self.malformed += 1
             return False
-        raw = (data[1] << 8) | data[2]
-        if self._code is None:
-            self._code = raw
-        else:
-            self._code += ((raw - self._raw + 0x8000) & 0xFFFF) - 0x8000
-        self._raw = raw
-        self.position = self._code * self._a_p + self._b_p
-        self.velocity = ((data[3] << 4) | (data[4] >> 4)) * self._a_v + self._b_v
-        self.torque = (((data[4] & 0xF) << 8) | data[5]) * self._a_t + self._b_t
-        if len(data) == 8:
-            self.temperature = data[6]
-            self.error_code = data[7]
+        self._decode(data)
         self.last_reply = now
         self.waiting_since = None
         self.replies_this_collect += 1
@@ -197,9 +156,9 @@ class MotorTrack:
             late=self.late,
             consecutive_silent=self.consecutive_silent,
             malformed=self.malformed,
-            error_code=self.error_code,
-            fault=None if self.error_code == 0 else error_name(self.error_code),
-            temperature=self.temperature,
+            error_code=self.state.error_code,
+            fault=None if self.state.error_code == 0 else error_name(self.state.error_code),
+            temperature=self.state.temperature,
             last_reply=self.last_reply,
             waiting_since=self.waiting_since,
         )

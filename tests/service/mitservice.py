@@ -16,7 +16,7 @@ from typing import Any
 
 import can
 
-from drivers.mit_can.codec import Command, parse_special, unpack_command
+from drivers.mit_can.codec import MitCommand, parse_special, unpack_command
 from drivers.mit_can.models import limits_for
 from firmware_host.app import build_locomotion
 from firmware_host.buses import open_hardware
@@ -62,7 +62,7 @@ class MitRig:
                     )
         return record
 
-    def command(self, bus: str, can_id: int, data: bytes) -> Command | None:
+    def command(self, bus: str, can_id: int, data: bytes) -> MitCommand | None:
         """A command frame in motor units; None for a special frame."""
         if parse_special(data) is not None:
             return None
