@@ -37,7 +37,7 @@ import can
 import numpy as np
 
 from drivers.mit_can import MitCanDriver, MotorJoint, frame_bits
-from drivers.mit_can.codec import unpack_reply
+from drivers.mit_can.codec import ReplyDecoder
 from sim_stub.mit_motor import SimMitMotors, SimMotorSpec
 
 TICK_HZ = 500.0
@@ -136,10 +136,11 @@ def transport_floor(buses: Buses, ticks: int) -> list[int]:
 def lock_step(buses: Buses, ticks: int) -> tuple[list[int], list[int]]:
     """Per tick: CPU ns and wall ns of 12 × (send one command, wait for its reply)."""
     cpu, wall = [], []
+    decoders = [[ReplyDecoder(j).decode for j in driver.joints] for driver in buses.drivers]
     for k in range(ticks):
         q = _targets(k)
         c0, w0 = time.thread_time_ns(), time.perf_counter_ns()
-        for driver, host in zip(buses.drivers, buses.host, strict=True):
+        for driver, host, decode in zip(buses.drivers, buses.host, decoders, strict=True):
             for i, joint in enumerate(driver.joints):
                 frame = driver.command_frame(
                     i, position=float(q[i]), velocity=0.0, kp=joint.kp, kd=joint.kd, torque=0.0
@@ -152,7 +153,7 @@ def lock_step(buses: Buses, ticks: int) -> tuple[list[int], list[int]]:
                     pass
                 if msg is None:
                     raise RuntimeError(f"lock-step: no reply from {joint.name}")
-                unpack_reply(joint.motor_limits, bytes(msg.data))
+                decode[i](msg.data)
         w1, c1 = time.perf_counter_ns(), time.thread_time_ns()
         cpu.append(c1 - c0)
         wall.append(w1 - w0)
