@@ -32,8 +32,7 @@ from collections.abc import Callable
 import numpy as np
 
 from drivers.lx224.joints import JointMap, ServoJoint
-from drivers.lx224.protocol import Command as LxCmd
-from drivers.lx224.protocol import decode_reply, encode_reply, encode_request
+from drivers.lx224.protocol import LxCommand, decode_reply, encode_reply, encode_request
 from drivers.lx224.timing import MOVE_BYTES, READ_REPLY_BYTES, byte_time
 from drivers.lx224.wire import parse_frames
 from drivers.mit_can.budget import frame_bits
@@ -83,7 +82,9 @@ def mit_rows(blocks: int, rng: np.random.Generator) -> list[tuple[str, np.ndarra
     replies = [
         pack_reply(lim, 1, p, w, x, temperature=40, error_code=0)
         for p, w, x in zip(
-            rng.uniform(-12.0, 12.0, n), rng.uniform(-50, 50, n), rng.uniform(-18, 18, n),
+            rng.uniform(-12.0, 12.0, n),
+            rng.uniform(-50, 50, n),
+            rng.uniform(-18, 18, n),
             strict=True,
         )
     ]
@@ -115,15 +116,15 @@ def lx_rows(blocks: int, rng: np.random.Generator) -> list[tuple[str, np.ndarray
 
     def batch_fast() -> None:
         for radians in batches:
-            jmap.encode_moves(jmap.to_units(radians))
+            jmap.encode_moves(radians)
 
     units = [int(u) for u in rng.integers(0, 1001, BLOCK)]
 
     def encode_reference() -> None:
         for k, u in enumerate(units):
-            encode_request(ids[k % N_SERVOS], LxCmd.MOVE_TIME_WRITE, u, 20)
+            encode_request(ids[k % N_SERVOS], LxCommand.MOVE_TIME_WRITE, u, 20)
 
-    replies = [encode_reply(ids[k % N_SERVOS], LxCmd.POS_READ, u) for k, u in enumerate(units)]
+    replies = [encode_reply(ids[k % N_SERVOS], LxCommand.POS_READ, u) for k, u in enumerate(units)]
 
     def decode() -> None:
         for data in replies:
@@ -132,10 +133,16 @@ def lx_rows(blocks: int, rng: np.random.Generator) -> list[tuple[str, np.ndarray
     bt = byte_time(LX_BAUD)
     per_batch = len(batches) * N_SERVOS
     return [
-        ("LX MOVE_TIME_WRITE batch (driver)", _blocks(batch_fast, per_batch, blocks),
-         MOVE_BYTES * bt),
-        ("LX MOVE_TIME_WRITE (reference)", _blocks(encode_reference, BLOCK, blocks),
-         MOVE_BYTES * bt),
+        (
+            "LX MOVE_TIME_WRITE batch (driver)",
+            _blocks(batch_fast, per_batch, blocks),
+            MOVE_BYTES * bt,
+        ),
+        (
+            "LX MOVE_TIME_WRITE (reference)",
+            _blocks(encode_reference, BLOCK, blocks),
+            MOVE_BYTES * bt,
+        ),
         ("LX POS_READ reply decode", _blocks(decode, BLOCK, blocks), READ_REPLY_BYTES * bt),
     ]
 

@@ -48,7 +48,7 @@ import serial
 
 from drivers.lx224.bus import DEFAULT_REPLY_LATENCY_S, LX224Bus, serve_until
 from drivers.lx224.joints import ServoJoint
-from drivers.lx224.protocol import Command, encode_reply, encode_request
+from drivers.lx224.protocol import LxCommand, MoveBatch, encode_reply, encode_request
 from drivers.lx224.timing import (
     MOVE_BYTES,
     READ_REPLY_BYTES,
@@ -258,6 +258,8 @@ def run_lockstep(device: Device, cycle: str, cycles: int) -> Row:
     ]
     per_bus = len(device.buses[0]["ids"])
     reads = 1 if cycle == "stream" else per_bus
+    moves = [MoveBatch(b["ids"], 20) for b in device.buses]
+    requests = [[encode_request(i, LxCommand.POS_READ) for i in b["ids"]] for b in device.buses]
     short = answered = 0
     try:
         collisions = device.collisions()
@@ -266,25 +268,14 @@ def run_lockstep(device: Device, cycle: str, cycles: int) -> Row:
         start = time.monotonic()
         for k in range(cycles):
             c0 = time.thread_time()
-            for p, (port, b) in enumerate(zip(ports, device.buses, strict=True)):
-                for i, servo_id in enumerate(b["ids"]):
-                    pos = round(500 + 70 * np.sin(0.2 * k + i))
-                    port.write(encode_request(servo_id, Command.MOVE_TIME_WRITE, pos, 20))
+            for p, port in enumerate(ports):
+                units = np.rint(500 + 70 * np.sin(0.2 * k + np.arange(per_bus))).astype(np.int64)
+                frames = moves[p].encode(units)
+                for i in range(per_bus):
+                    port.write(frames[i * MOVE_BYTES : (i + 1) * MOVE_BYTES])
                 for _ in range(reads):
-                    servo_id = b["ids"][rr[p] % per_bus]
+                    port.write(requests[p][rr[p] % per_bus])
                     rr[p] += 1
-                    port.write(
-                        bytes(
-                            (
-                                0x55,
-                                0x55,
-                                servo_id,
-                                3,
-                                int(Command.POS_READ),
-                                checksum(bytes((servo_id, 3, int(Command.POS_READ)))),
-                            )
-                        )
-                    )
                     reply = port.read(READ_REPLY_BYTES)
                     if len(reply) != READ_REPLY_BYTES or checksum(reply[2:-1]) != reply[-1]:
                         short += 1
@@ -329,7 +320,7 @@ def hot_costs(n: int, blocks: int = 5) -> tuple[float, float]:
     )
     try:
         target = np.full(N_SERVOS, 0.1)
-        replies = [encode_reply(i, Command.POS_READ, 500) for i in ids]
+        replies = [encode_reply(i, LxCommand.POS_READ, 500) for i in ids]
         base = time.monotonic() + 100.0  # ahead of the clock: the wire is always free
         best = (np.inf, np.inf)
         for block in range(blocks):

@@ -52,7 +52,7 @@ def servo_joint(j: JointDescription) -> ServoJoint:
         servo_id=j.device_id,
         name=j.name,
         center_units=j.center_units,
-        direction=j.sign,
+        sign=j.sign,
         lower=j.lower,
         upper=j.upper,
     )

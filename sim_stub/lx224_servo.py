@@ -26,7 +26,7 @@ from drivers.lx224.protocol import (
     CENTER_UNITS,
     MAX_SPEED_UNITS_S,
     UNIT_RAD,
-    Command,
+    LxCommand,
     Message,
 )
 
@@ -180,26 +180,26 @@ class SimServo:
         self.loaded = True
         self.motor_mode = 0
 
-    def _read(self, command: Command, t: float) -> tuple[int, ...]:
-        if command is Command.POS_READ:
+    def _read(self, command: LxCommand, t: float) -> tuple[int, ...]:
+        if command is LxCommand.POS_READ:
             return (max(-32768, min(32767, round(self._motion.at(t) - self.offset))),)
         return _READS[command](self)
 
 
-_READS: dict[Command, Callable[[SimServo], tuple[int, ...]]] = {
-    Command.MOVE_TIME_READ: lambda s: s.last_move,
-    Command.MOVE_TIME_WAIT_READ: lambda s: s._wait_move or (0, 0),
-    Command.ID_READ: lambda s: (s.eeprom.servo_id,),
-    Command.ANGLE_OFFSET_READ: lambda s: (s.offset,),
-    Command.ANGLE_LIMIT_READ: lambda s: (s.eeprom.angle_min, s.eeprom.angle_max),
-    Command.VIN_LIMIT_READ: lambda s: (s.eeprom.vin_min_mv, s.eeprom.vin_max_mv),
-    Command.TEMP_MAX_LIMIT_READ: lambda s: (s.eeprom.temp_max_c,),
-    Command.TEMP_READ: lambda s: (max(0, min(255, s.temperature_c)),),
-    Command.VIN_READ: lambda s: (max(0, min(65535, s.vin_mv)),),
-    Command.OR_MOTOR_MODE_READ: lambda s: (s.motor_mode, 0, s.motor_speed),
-    Command.LOAD_OR_UNLOAD_READ: lambda s: (int(s.loaded),),
-    Command.LED_CTRL_READ: lambda s: (s.eeprom.led_off,),
-    Command.LED_ERROR_READ: lambda s: (s.eeprom.led_error_mask,),
+_READS: dict[LxCommand, Callable[[SimServo], tuple[int, ...]]] = {
+    LxCommand.MOVE_TIME_READ: lambda s: s.last_move,
+    LxCommand.MOVE_TIME_WAIT_READ: lambda s: s._wait_move or (0, 0),
+    LxCommand.ID_READ: lambda s: (s.eeprom.servo_id,),
+    LxCommand.ANGLE_OFFSET_READ: lambda s: (s.offset,),
+    LxCommand.ANGLE_LIMIT_READ: lambda s: (s.eeprom.angle_min, s.eeprom.angle_max),
+    LxCommand.VIN_LIMIT_READ: lambda s: (s.eeprom.vin_min_mv, s.eeprom.vin_max_mv),
+    LxCommand.TEMP_MAX_LIMIT_READ: lambda s: (s.eeprom.temp_max_c,),
+    LxCommand.TEMP_READ: lambda s: (max(0, min(255, s.temperature_c)),),
+    LxCommand.VIN_READ: lambda s: (max(0, min(65535, s.vin_mv)),),
+    LxCommand.OR_MOTOR_MODE_READ: lambda s: (s.motor_mode, 0, s.motor_speed),
+    LxCommand.LOAD_OR_UNLOAD_READ: lambda s: (int(s.loaded),),
+    LxCommand.LED_CTRL_READ: lambda s: (s.eeprom.led_off,),
+    LxCommand.LED_ERROR_READ: lambda s: (s.eeprom.led_error_mask,),
 }
 
 
@@ -291,19 +291,19 @@ def _led_error_write(s: SimServo, v: tuple[int, ...], t: float) -> bool:
     return True
 
 
-_WRITES: dict[Command, Callable[[SimServo, tuple[int, ...], float], bool]] = {
-    Command.MOVE_TIME_WRITE: _move_time_write,
-    Command.MOVE_TIME_WAIT_WRITE: _move_time_wait_write,
-    Command.MOVE_START: _move_start,
-    Command.MOVE_STOP: _move_stop,
-    Command.ID_WRITE: _id_write,
-    Command.ANGLE_OFFSET_ADJUST: _offset_adjust,
-    Command.ANGLE_OFFSET_WRITE: _offset_write,
-    Command.ANGLE_LIMIT_WRITE: _angle_limit_write,
-    Command.VIN_LIMIT_WRITE: _vin_limit_write,
-    Command.TEMP_MAX_LIMIT_WRITE: _temp_limit_write,
-    Command.OR_MOTOR_MODE_WRITE: _motor_mode_write,
-    Command.LOAD_OR_UNLOAD_WRITE: _load_write,
-    Command.LED_CTRL_WRITE: _led_ctrl_write,
-    Command.LED_ERROR_WRITE: _led_error_write,
+_WRITES: dict[LxCommand, Callable[[SimServo, tuple[int, ...], float], bool]] = {
+    LxCommand.MOVE_TIME_WRITE: _move_time_write,
+    LxCommand.MOVE_TIME_WAIT_WRITE: _move_time_wait_write,
+    LxCommand.MOVE_START: _move_start,
+    LxCommand.MOVE_STOP: _move_stop,
+    LxCommand.ID_WRITE: _id_write,
+    LxCommand.ANGLE_OFFSET_ADJUST: _offset_adjust,
+    LxCommand.ANGLE_OFFSET_WRITE: _offset_write,
+    LxCommand.ANGLE_LIMIT_WRITE: _angle_limit_write,
+    LxCommand.VIN_LIMIT_WRITE: _vin_limit_write,
+    LxCommand.TEMP_MAX_LIMIT_WRITE: _temp_limit_write,
+    LxCommand.OR_MOTOR_MODE_WRITE: _motor_mode_write,
+    LxCommand.LOAD_OR_UNLOAD_WRITE: _load_write,
+    LxCommand.LED_CTRL_WRITE: _led_ctrl_write,
+    LxCommand.LED_ERROR_WRITE: _led_error_write,
 }

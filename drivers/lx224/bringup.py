@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 from drivers.errors import DeviceInitError, DeviceTimeoutError
 from drivers.lx224.link import LX224Link
-from drivers.lx224.protocol import Command, encode_request
+from drivers.lx224.protocol import LxCommand, encode_request
 from drivers.lx224.wire import BROADCAST_ID, MAX_SERVO_ID
 
 EEPROM_SETTLE_S = 0.05
@@ -58,13 +58,13 @@ def scan(link: LX224Link, ids: Iterable[int] = range(MAX_SERVO_ID + 1)) -> list[
     """Which of ``ids`` answer a POS_READ, with their position, supply and temperature."""
     found = []
     for servo_id in ids:
-        answer = link.transact(servo_id, Command.POS_READ)
+        answer = link.transact(servo_id, LxCommand.POS_READ)
         if answer.values is None:
             if answer.garbled:
                 found.append(ScanEntry(servo_id, garbled=True))
             continue
-        vin = link.transact(servo_id, Command.VIN_READ).values
-        temp = link.transact(servo_id, Command.TEMP_READ).values
+        vin = link.transact(servo_id, LxCommand.VIN_READ).values
+        temp = link.transact(servo_id, LxCommand.TEMP_READ).values
         found.append(
             ScanEntry(
                 servo_id,
@@ -80,25 +80,25 @@ def scan(link: LX224Link, ids: Iterable[int] = range(MAX_SERVO_ID + 1)) -> list[
 def read_info(link: LX224Link, servo_id: int) -> ServoInfo:
     """Read every value of one servo; DeviceTimeoutError / DeviceInitError (garbled)."""
     _check_id(servo_id)
-    mode, _, speed = link.ask(servo_id, Command.OR_MOTOR_MODE_READ)
-    angle_min, angle_max = link.ask(servo_id, Command.ANGLE_LIMIT_READ)
-    vin_min, vin_max = link.ask(servo_id, Command.VIN_LIMIT_READ)
+    mode, _, speed = link.ask(servo_id, LxCommand.OR_MOTOR_MODE_READ)
+    angle_min, angle_max = link.ask(servo_id, LxCommand.ANGLE_LIMIT_READ)
+    vin_min, vin_max = link.ask(servo_id, LxCommand.VIN_LIMIT_READ)
     return ServoInfo(
         servo_id=servo_id,
-        position=link.ask(servo_id, Command.POS_READ)[0],
-        vin_mv=link.ask(servo_id, Command.VIN_READ)[0],
-        temperature_c=link.ask(servo_id, Command.TEMP_READ)[0],
-        loaded=bool(link.ask(servo_id, Command.LOAD_OR_UNLOAD_READ)[0]),
+        position=link.ask(servo_id, LxCommand.POS_READ)[0],
+        vin_mv=link.ask(servo_id, LxCommand.VIN_READ)[0],
+        temperature_c=link.ask(servo_id, LxCommand.TEMP_READ)[0],
+        loaded=bool(link.ask(servo_id, LxCommand.LOAD_OR_UNLOAD_READ)[0]),
         motor_mode=bool(mode),
         motor_speed=speed,
-        offset=link.ask(servo_id, Command.ANGLE_OFFSET_READ)[0],
+        offset=link.ask(servo_id, LxCommand.ANGLE_OFFSET_READ)[0],
         angle_min=angle_min,
         angle_max=angle_max,
         vin_min_mv=vin_min,
         vin_max_mv=vin_max,
-        temp_max_c=link.ask(servo_id, Command.TEMP_MAX_LIMIT_READ)[0],
-        led_on=link.ask(servo_id, Command.LED_CTRL_READ)[0] == 0,
-        led_error_mask=link.ask(servo_id, Command.LED_ERROR_READ)[0],
+        temp_max_c=link.ask(servo_id, LxCommand.TEMP_MAX_LIMIT_READ)[0],
+        led_on=link.ask(servo_id, LxCommand.LED_CTRL_READ)[0] == 0,
+        led_error_mask=link.ask(servo_id, LxCommand.LED_ERROR_READ)[0],
     )
 
 
@@ -106,7 +106,7 @@ def find_single(link: LX224Link) -> int:
     """The ID of the one servo on the bus (broadcast ID_READ, which every servo answers).
 
     DeviceTimeoutError if none answers, DeviceInitError if several do."""
-    answer = link.transact(BROADCAST_ID, Command.ID_READ)
+    answer = link.transact(BROADCAST_ID, LxCommand.ID_READ)
     if answer.values is None:
         if answer.garbled:
             raise DeviceInitError(
@@ -127,52 +127,52 @@ def set_id(
     _check_id(new_id)
     old = find_single(link) if old_id is None else old_id
     _check_id(old)
-    if link.ask(old, Command.ID_READ)[0] != old:
+    if link.ask(old, LxCommand.ID_READ)[0] != old:
         raise DeviceInitError(f"servo {old} reports another ID; is the bus shared?")
     if new_id == old:
         return old
-    taken = link.transact(new_id, Command.ID_READ)
+    taken = link.transact(new_id, LxCommand.ID_READ)
     if taken.values is not None or taken.garbled:
         raise DeviceInitError(f"ID {new_id} is already used on {link.url}; nothing written")
-    link.send(old, Command.ID_WRITE, new_id)
+    link.send(old, LxCommand.ID_WRITE, new_id)
     time.sleep(settle)
     try:
-        confirmed = link.ask(new_id, Command.ID_READ)[0]
+        confirmed = link.ask(new_id, LxCommand.ID_READ)[0]
     except DeviceTimeoutError as err:
         raise DeviceInitError(f"servo {old} did not take ID {new_id}: {err}") from err
-    if confirmed != new_id or link.transact(old, Command.ID_READ).values is not None:
+    if confirmed != new_id or link.transact(old, LxCommand.ID_READ).values is not None:
         raise DeviceInitError(f"ID change {old} → {new_id} not confirmed by read-back")
     return old
 
 
 def move(link: LX224Link, servo_id: int, position: int, time_ms: int) -> None:
     """Move one servo to ``position`` (0–1000) in ``time_ms``; it must answer first."""
-    encode_request(servo_id, Command.MOVE_TIME_WRITE, position, time_ms)
-    link.ask(servo_id, Command.POS_READ)
-    link.send(servo_id, Command.MOVE_TIME_WRITE, position, time_ms)
+    encode_request(servo_id, LxCommand.MOVE_TIME_WRITE, position, time_ms)
+    link.ask(servo_id, LxCommand.POS_READ)
+    link.send(servo_id, LxCommand.MOVE_TIME_WRITE, position, time_ms)
 
 
 def set_load(link: LX224Link, servo_id: int, loaded: bool) -> None:
     """Torque on or off, verified by LOAD_OR_UNLOAD_READ."""
-    link.ask(servo_id, Command.LOAD_OR_UNLOAD_READ)
-    link.send(servo_id, Command.LOAD_OR_UNLOAD_WRITE, int(loaded))
-    _verify(link, servo_id, Command.LOAD_OR_UNLOAD_READ, (int(loaded),))
+    link.ask(servo_id, LxCommand.LOAD_OR_UNLOAD_READ)
+    link.send(servo_id, LxCommand.LOAD_OR_UNLOAD_WRITE, int(loaded))
+    _verify(link, servo_id, LxCommand.LOAD_OR_UNLOAD_READ, (int(loaded),))
 
 
 def adjust_offset(link: LX224Link, servo_id: int, offset: int) -> None:
     """Set the angle offset (−125…125 units) in RAM; the servo moves at once. Not saved."""
-    encode_request(servo_id, Command.ANGLE_OFFSET_ADJUST, offset)
-    link.ask(servo_id, Command.ANGLE_OFFSET_READ)
-    link.send(servo_id, Command.ANGLE_OFFSET_ADJUST, offset)
-    _verify(link, servo_id, Command.ANGLE_OFFSET_READ, (offset,))
+    encode_request(servo_id, LxCommand.ANGLE_OFFSET_ADJUST, offset)
+    link.ask(servo_id, LxCommand.ANGLE_OFFSET_READ)
+    link.send(servo_id, LxCommand.ANGLE_OFFSET_ADJUST, offset)
+    _verify(link, servo_id, LxCommand.ANGLE_OFFSET_READ, (offset,))
 
 
 def commit_offset(link: LX224Link, servo_id: int, settle: float = EEPROM_SETTLE_S) -> int:
     """Save the current adjusted offset to EEPROM; returns it."""
-    offset = link.ask(servo_id, Command.ANGLE_OFFSET_READ)
-    link.send(servo_id, Command.ANGLE_OFFSET_WRITE)
+    offset = link.ask(servo_id, LxCommand.ANGLE_OFFSET_READ)
+    link.send(servo_id, LxCommand.ANGLE_OFFSET_WRITE)
     time.sleep(settle)
-    _verify(link, servo_id, Command.ANGLE_OFFSET_READ, offset)
+    _verify(link, servo_id, LxCommand.ANGLE_OFFSET_READ, offset)
     return offset[0]
 
 
@@ -183,8 +183,8 @@ def write_angle_limits(
     _saved_write(
         link,
         servo_id,
-        Command.ANGLE_LIMIT_WRITE,
-        Command.ANGLE_LIMIT_READ,
+        LxCommand.ANGLE_LIMIT_WRITE,
+        LxCommand.ANGLE_LIMIT_READ,
         (low, high),
         settle=settle,
     )
@@ -197,8 +197,8 @@ def write_vin_limits(
     _saved_write(
         link,
         servo_id,
-        Command.VIN_LIMIT_WRITE,
-        Command.VIN_LIMIT_READ,
+        LxCommand.VIN_LIMIT_WRITE,
+        LxCommand.VIN_LIMIT_READ,
         (low_mv, high_mv),
         settle=settle,
     )
@@ -211,8 +211,8 @@ def write_temp_limit(
     _saved_write(
         link,
         servo_id,
-        Command.TEMP_MAX_LIMIT_WRITE,
-        Command.TEMP_MAX_LIMIT_READ,
+        LxCommand.TEMP_MAX_LIMIT_WRITE,
+        LxCommand.TEMP_MAX_LIMIT_READ,
         (max_c,),
         settle=settle,
     )
@@ -221,8 +221,8 @@ def write_temp_limit(
 def _saved_write(
     link: LX224Link,
     servo_id: int,
-    write: Command,
-    read: Command,
+    write: LxCommand,
+    read: LxCommand,
     values: tuple[int, ...],
     *,
     settle: float,
@@ -234,7 +234,7 @@ def _saved_write(
     _verify(link, servo_id, read, values)
 
 
-def _verify(link: LX224Link, servo_id: int, read: Command, expected: tuple[int, ...]) -> None:
+def _verify(link: LX224Link, servo_id: int, read: LxCommand, expected: tuple[int, ...]) -> None:
     got = link.ask(servo_id, read)
     if got != expected:
         raise DeviceInitError(f"servo {servo_id}: {read.name} reads {got}, expected {expected}")

@@ -49,7 +49,7 @@ from drivers.lx224.joints import FloatArray, JointMap, ServoJoint
 from drivers.lx224.port import Transport, detect_echo, open_port
 from drivers.lx224.protocol import (
     UNANSWERED,
-    Command,
+    LxCommand,
     decode_reply,
     encode_request,
     reply_length,
@@ -61,7 +61,7 @@ from drivers.lx224.wire import parse_frames
 
 DEFAULT_REPLY_LATENCY_S = 3e-4  # turnaround per read until measured (docs/ref/lx224hv.md §3)
 DEFAULT_REPLY_TIMEOUT_S = 3e-3  # covers a USB adapter with its latency timer at 1 ms
-_READS = (Command.POS_READ, Command.VIN_READ, Command.TEMP_READ)
+_READS = (LxCommand.POS_READ, LxCommand.VIN_READ, LxCommand.TEMP_READ)
 _PLAUSIBLE_UNITS = (-250, 1250)  # POS_READ is signed and may stray outside 0..1000 (§2)
 
 
@@ -74,7 +74,7 @@ class _Pending:
     it before ``earliest`` is a late reply to an older request."""
 
     index: int
-    command: Command
+    command: LxCommand
     earliest: float
     wire_end: float
     expected: float
@@ -182,15 +182,13 @@ class LX224Bus:
         radians = np.asarray(targets, dtype=np.float64)
         if radians.shape != self._map.lower.shape:
             raise ValueError(f"expected {self._map.lower.shape[0]} targets, got {radians.shape}")
-        if not np.isfinite(radians).all():
-            bad = [self._map.names[i] for i in np.flatnonzero(~np.isfinite(radians))]
-            raise ValueError(f"non-finite joint targets for {bad}")
+        batch = self._map.encode_moves(radians)  # ValueError for non-finite targets
         if self.transport_error is not None:
             return
         self._stats.ticks += 1
         if self._batch is not None:
             self._stats.batches_superseded += 1
-        self._batch = self._map.encode_moves(self._map.to_units(radians))
+        self._batch = batch
         self._tick_end = now + self.tick_period
         self._tick_reads = 0
         if self._pending is not None and now < self._pending.deadline:
@@ -319,7 +317,7 @@ class LX224Bus:
             self._batch = None
             self._stats.batches_superseded += 1
         for servo_id in self._map.ids:
-            self._control += encode_request(servo_id, Command.LOAD_OR_UNLOAD_WRITE, loaded)
+            self._control += encode_request(servo_id, LxCommand.LOAD_OR_UNLOAD_WRITE, loaded)
         if self.transport_error is None:
             self._pump(now)
 
@@ -394,15 +392,15 @@ class LX224Bus:
                     p.index, p.command, p.earliest, wire_end, p.expected, deadline
                 )
 
-    def _store(self, index: int, command: Command, value: int, now: float, in_time: bool) -> None:
-        if command is Command.POS_READ:
+    def _store(self, index: int, command: LxCommand, value: int, now: float, in_time: bool) -> None:
+        if command is LxCommand.POS_READ:
             if not _PLAUSIBLE_UNITS[0] <= value <= _PLAUSIBLE_UNITS[1]:
                 self._stats.invalid_positions += 1
                 return
             self._units[index] = value
             if self._schedule.sweeping:
                 self._swept.add(index)
-        elif command is Command.VIN_READ:
+        elif command is LxCommand.VIN_READ:
             self._health.vin_mv[index] = value
         else:
             self._health.temperature_c[index] = value

@@ -15,7 +15,7 @@ from types import TracebackType
 
 from drivers.errors import DeviceInitError, DeviceTimeoutError
 from drivers.lx224.port import Transport, open_port
-from drivers.lx224.protocol import Command, decode_reply, encode_request
+from drivers.lx224.protocol import LxCommand, decode_reply, encode_request
 from drivers.lx224.wire import BROADCAST_ID, parse_frames
 
 DEFAULT_TIMEOUT_S = 0.02  # PyLX-16A's figure after its "timeout issue" fix (docs/ref/lx224hv.md §3)
@@ -45,11 +45,11 @@ class LX224Link:
         self.timeout = timeout
         self._port = Transport(open_port(url, baud))
 
-    def send(self, servo_id: int, command: Command, *values: int) -> None:
+    def send(self, servo_id: int, command: LxCommand, *values: int) -> None:
         """Transmit a request that gets no reply (a write)."""
         self._port.write(encode_request(servo_id, command, *values))
 
-    def transact(self, servo_id: int, command: Command, timeout: float | None = None) -> Answer:
+    def transact(self, servo_id: int, command: LxCommand, timeout: float | None = None) -> Answer:
         """Send a read and wait for its reply (``timeout`` [s], default the link's)."""
         self._port.discard_input()
         self._port.write(encode_request(servo_id, command))
@@ -73,7 +73,9 @@ class LX224Link:
                     return Answer(msg.servo_id, msg.values, garbage)
         return Answer(servo_id, None, garbage or bool(received))
 
-    def ask(self, servo_id: int, command: Command, timeout: float | None = None) -> tuple[int, ...]:
+    def ask(
+        self, servo_id: int, command: LxCommand, timeout: float | None = None
+    ) -> tuple[int, ...]:
         """The reply's values; DeviceTimeoutError if nobody answers, DeviceInitError if the
         answer is garbled (two servos with one ID?)."""
         answer = self.transact(servo_id, command, timeout)

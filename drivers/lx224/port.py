@@ -18,7 +18,7 @@ from typing import Any
 import serial
 
 from drivers.errors import DeviceIOError, DeviceNotAvailableError
-from drivers.lx224.protocol import Command, decode_reply, encode_request
+from drivers.lx224.protocol import LxCommand, decode_reply, encode_request
 from drivers.lx224.wire import Frame, parse_frames
 
 WRITE_TIMEOUT_S = 0.1
@@ -105,8 +105,8 @@ def detect_echo(transport: Transport, servo_id: int, wait_s: float) -> bool:
     adapter returns the request itself (Length 3) before any reply; a non-echoing one
     returns only the reply, or nothing when the servo is absent.
     """
-    own = Frame(servo_id, int(Command.POS_READ))
-    transport.write(encode_request(servo_id, Command.POS_READ))
+    own = Frame(servo_id, int(LxCommand.POS_READ))
+    transport.write(encode_request(servo_id, LxCommand.POS_READ))
     received = bytearray()
     deadline = time.monotonic() + wait_s
     frames: list[Frame] = []

@@ -12,6 +12,11 @@ servo side, so the simulator in ``sim_stub`` speaks exactly what the driver pars
 - Units: position 0–1000 = 0–240°, 0.24° per unit, 500 at the centre; the offset uses the
   same unit (±125 ≈ ±30°); voltages are millivolts, temperatures °C, move times ms.
 
+One encoder per frame type: :func:`encode_request` / :func:`encode_reply` build any frame
+from the command table (the spec-literal definition); the control tick's
+MOVE_TIME_WRITEs come from :class:`MoveBatch`, the same bytes (a property test in
+``tests/lx224/test_lx224_codec.py`` checks it) for every servo of a bus at once.
+
 Pure: no I/O, no clock.
 """
 
@@ -19,11 +24,15 @@ from __future__ import annotations
 
 import math
 import struct
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import IntEnum
 from functools import cached_property
 
-from drivers.lx224.wire import BROADCAST_ID, MAX_SERVO_ID, Frame
+import numpy as np
+import numpy.typing as npt
+
+from drivers.lx224.wire import BROADCAST_ID, HEADER, MAX_SERVO_ID, Frame
 
 UNIT_DEG = 0.24
 UNIT_RAD = math.radians(UNIT_DEG)
@@ -35,8 +44,8 @@ OFFSET_MAX = 125
 MAX_SPEED_UNITS_S = (60.0 / UNIT_DEG) / 0.18
 
 
-class Command(IntEnum):
-    """Command numbers of the protocol table (§2)."""
+class LxCommand(IntEnum):
+    """LxCommand numbers of the protocol table (§2)."""
 
     MOVE_TIME_WRITE = 1
     MOVE_TIME_READ = 2
@@ -134,37 +143,37 @@ class Spec:
     saved: bool = False
 
 
-SPECS: dict[Command, Spec] = {
-    Command.MOVE_TIME_WRITE: Spec(_MOVE),
-    Command.MOVE_TIME_READ: Spec(_NONE, _MOVE),
-    Command.MOVE_TIME_WAIT_WRITE: Spec(_MOVE),
-    Command.MOVE_TIME_WAIT_READ: Spec(_NONE, _MOVE),
-    Command.MOVE_START: Spec(_NONE),
-    Command.MOVE_STOP: Spec(_NONE),
-    Command.ID_WRITE: Spec(_u8("new_id", 0, MAX_SERVO_ID), saved=True),
-    Command.ID_READ: Spec(_NONE, _u8("id", 0, MAX_SERVO_ID)),
-    Command.ANGLE_OFFSET_ADJUST: Spec(Layout((Field("offset", "b", -OFFSET_MAX, OFFSET_MAX),))),
-    Command.ANGLE_OFFSET_WRITE: Spec(_NONE, saved=True),
-    Command.ANGLE_OFFSET_READ: Spec(_NONE, Layout((Field("offset", "b", -128, 127),))),
-    Command.ANGLE_LIMIT_WRITE: Spec(Layout(_ANGLE_FIELDS, ordered=True), saved=True),
-    Command.ANGLE_LIMIT_READ: Spec(_NONE, Layout(_ANGLE_FIELDS)),
-    Command.VIN_LIMIT_WRITE: Spec(Layout(_VIN_FIELDS, ordered=True), saved=True),
-    Command.VIN_LIMIT_READ: Spec(
+SPECS: dict[LxCommand, Spec] = {
+    LxCommand.MOVE_TIME_WRITE: Spec(_MOVE),
+    LxCommand.MOVE_TIME_READ: Spec(_NONE, _MOVE),
+    LxCommand.MOVE_TIME_WAIT_WRITE: Spec(_MOVE),
+    LxCommand.MOVE_TIME_WAIT_READ: Spec(_NONE, _MOVE),
+    LxCommand.MOVE_START: Spec(_NONE),
+    LxCommand.MOVE_STOP: Spec(_NONE),
+    LxCommand.ID_WRITE: Spec(_u8("new_id", 0, MAX_SERVO_ID), saved=True),
+    LxCommand.ID_READ: Spec(_NONE, _u8("id", 0, MAX_SERVO_ID)),
+    LxCommand.ANGLE_OFFSET_ADJUST: Spec(Layout((Field("offset", "b", -OFFSET_MAX, OFFSET_MAX),))),
+    LxCommand.ANGLE_OFFSET_WRITE: Spec(_NONE, saved=True),
+    LxCommand.ANGLE_OFFSET_READ: Spec(_NONE, Layout((Field("offset", "b", -128, 127),))),
+    LxCommand.ANGLE_LIMIT_WRITE: Spec(Layout(_ANGLE_FIELDS, ordered=True), saved=True),
+    LxCommand.ANGLE_LIMIT_READ: Spec(_NONE, Layout(_ANGLE_FIELDS)),
+    LxCommand.VIN_LIMIT_WRITE: Spec(Layout(_VIN_FIELDS, ordered=True), saved=True),
+    LxCommand.VIN_LIMIT_READ: Spec(
         _NONE, Layout((Field("min_mv", "H", 0, 65535), Field("max_mv", "H", 0, 65535)))
     ),
-    Command.TEMP_MAX_LIMIT_WRITE: Spec(_u8("max_c", 50, 100), saved=True),
-    Command.TEMP_MAX_LIMIT_READ: Spec(_NONE, _u8("max_c")),
-    Command.TEMP_READ: Spec(_NONE, _u8("temperature_c")),
-    Command.VIN_READ: Spec(_NONE, Layout((Field("vin_mv", "H", 0, 65535),))),
-    Command.POS_READ: Spec(_NONE, Layout((Field("position", "h", -32768, 32767),))),
-    Command.OR_MOTOR_MODE_WRITE: Spec(_MOTOR),
-    Command.OR_MOTOR_MODE_READ: Spec(_NONE, _MOTOR),
-    Command.LOAD_OR_UNLOAD_WRITE: Spec(_u8("loaded", 0, 1)),
-    Command.LOAD_OR_UNLOAD_READ: Spec(_NONE, _u8("loaded", 0, 1)),
-    Command.LED_CTRL_WRITE: Spec(_u8("led_off", 0, 1), saved=True),
-    Command.LED_CTRL_READ: Spec(_NONE, _u8("led_off", 0, 1)),
-    Command.LED_ERROR_WRITE: Spec(_u8("mask", 0, 7), saved=True),
-    Command.LED_ERROR_READ: Spec(_NONE, _u8("mask", 0, 7)),
+    LxCommand.TEMP_MAX_LIMIT_WRITE: Spec(_u8("max_c", 50, 100), saved=True),
+    LxCommand.TEMP_MAX_LIMIT_READ: Spec(_NONE, _u8("max_c")),
+    LxCommand.TEMP_READ: Spec(_NONE, _u8("temperature_c")),
+    LxCommand.VIN_READ: Spec(_NONE, Layout((Field("vin_mv", "H", 0, 65535),))),
+    LxCommand.POS_READ: Spec(_NONE, Layout((Field("position", "h", -32768, 32767),))),
+    LxCommand.OR_MOTOR_MODE_WRITE: Spec(_MOTOR),
+    LxCommand.OR_MOTOR_MODE_READ: Spec(_NONE, _MOTOR),
+    LxCommand.LOAD_OR_UNLOAD_WRITE: Spec(_u8("loaded", 0, 1)),
+    LxCommand.LOAD_OR_UNLOAD_READ: Spec(_NONE, _u8("loaded", 0, 1)),
+    LxCommand.LED_CTRL_WRITE: Spec(_u8("led_off", 0, 1), saved=True),
+    LxCommand.LED_CTRL_READ: Spec(_NONE, _u8("led_off", 0, 1)),
+    LxCommand.LED_ERROR_WRITE: Spec(_u8("mask", 0, 7), saved=True),
+    LxCommand.LED_ERROR_READ: Spec(_NONE, _u8("mask", 0, 7)),
 }
 
 _REPLY_LENGTH: dict[int, int] = {
@@ -174,7 +183,7 @@ _REQUEST_LENGTH: dict[int, int] = {int(c): s.request.length for c, s in SPECS.it
 UNANSWERED = frozenset(int(c) for c, s in SPECS.items() if s.reply is None)  # the writes
 
 
-def reply_length(command: Command) -> int:
+def reply_length(command: LxCommand) -> int:
     """The Length byte of ``command``'s reply; ValueError for a command that never replies."""
     length = _REPLY_LENGTH.get(int(command))
     if length is None:
@@ -182,11 +191,11 @@ def reply_length(command: Command) -> int:
     return length
 
 
-def answers(command: Command, servo_id: int) -> bool:
+def answers(command: LxCommand, servo_id: int) -> bool:
     """Whether a servo replies to ``command`` sent to ``servo_id`` (broadcast rule, §1)."""
     if int(command) not in _REPLY_LENGTH:
         return False
-    return servo_id != BROADCAST_ID or command is Command.ID_READ
+    return servo_id != BROADCAST_ID or command is LxCommand.ID_READ
 
 
 @dataclass(frozen=True)
@@ -194,20 +203,20 @@ class Message:
     """A decoded request or reply: who, which command, the field values in table order."""
 
     servo_id: int
-    command: Command
+    command: LxCommand
     values: tuple[int, ...] = ()
 
 
-def encode_request(servo_id: int, command: Command, *values: int) -> bytes:
+def encode_request(servo_id: int, command: LxCommand, *values: int) -> bytes:
     """Bytes of a host→servo request; ValueError for an out-of-range value or a read sent
     to broadcast that no servo would answer."""
     spec = SPECS[command]
-    if servo_id == BROADCAST_ID and spec.reply is not None and command is not Command.ID_READ:
+    if servo_id == BROADCAST_ID and spec.reply is not None and command is not LxCommand.ID_READ:
         raise ValueError(f"no servo answers {command.name} sent to broadcast")
     return Frame(servo_id, int(command), spec.request.pack(values)).encode()
 
 
-def encode_reply(servo_id: int, command: Command, *values: int) -> bytes:
+def encode_reply(servo_id: int, command: LxCommand, *values: int) -> bytes:
     """Bytes of a servo→host reply to ``command`` (used by the simulated servo)."""
     layout = SPECS[command].reply
     if layout is None:
@@ -220,7 +229,7 @@ def decode_request(frame: Frame) -> Message | None:
     ignore it (unknown command, wrong Length, value out of range)."""
     if _REQUEST_LENGTH.get(frame.command) != frame.length:
         return None
-    command = Command(frame.command)
+    command = LxCommand(frame.command)
     layout = SPECS[command].request
     values = layout.unpack(frame.params)
     try:
@@ -235,10 +244,63 @@ def decode_reply(frame: Frame) -> Message | None:
     request, an unknown command, a Length that does not match the command's reply row)."""
     if _REPLY_LENGTH.get(frame.command) != frame.length or frame.servo_id == BROADCAST_ID:
         return None
-    command = Command(frame.command)
+    command = LxCommand(frame.command)
     layout = SPECS[command].reply
     assert layout is not None
     return Message(frame.servo_id, command, layout.unpack(frame.params))
+
+
+class MoveBatch:
+    """MOVE_TIME_WRITE to every servo of a bus, one move time: the tick's fast path.
+
+    ``servo_ids`` the servos in array order (0–254), ``time_ms`` the move time (0–30000).
+    :meth:`encode` returns the bytes of ``encode_request(i, MOVE_TIME_WRITE, position,
+    time_ms)`` for every servo, concatenated: the frames are prebuilt, and per call only
+    the two position bytes and the checksum of each are written, vectorised, into one
+    preallocated array.
+    """
+
+    def __init__(self, servo_ids: Sequence[int], time_ms: int) -> None:
+        ids = list(servo_ids)
+        for servo_id in ids:
+            Frame(servo_id, int(LxCommand.MOVE_TIME_WRITE))  # ValueError for an impossible ID
+        if not (isinstance(time_ms, int) and 0 <= time_ms <= MOVE_TIME_MAX_MS):
+            raise ValueError(f"time_ms = {time_ms!r} outside 0..{MOVE_TIME_MAX_MS}")
+        n = len(ids)
+        length = SPECS[LxCommand.MOVE_TIME_WRITE].request.length
+        frames = np.zeros((n, length + 3), dtype=np.uint8)
+        frames[:, 0:2] = np.frombuffer(HEADER, dtype=np.uint8)
+        frames[:, 2] = ids
+        frames[:, 3] = length
+        frames[:, 4] = int(LxCommand.MOVE_TIME_WRITE)
+        frames[:, 7] = time_ms & 0xFF
+        frames[:, 8] = time_ms >> 8
+        self.servo_ids = tuple(ids)
+        self.time_ms = time_ms
+        self._frames = frames
+        self._fixed_sum = frames[:, 2:5].sum(axis=1, dtype=np.int64) + (time_ms & 0xFF) + (
+            time_ms >> 8
+        )
+
+    def encode(self, positions: npt.NDArray[np.int64]) -> bytes:
+        """All frames for ``positions`` (0–1000, one per servo); ValueError, naming the
+        servo, for a wrong shape or a position out of range (nothing is encoded)."""
+        n = len(self.servo_ids)
+        if positions.shape != (n,):
+            raise ValueError(f"expected {n} positions, got shape {positions.shape}")
+        if positions.min() < 0 or positions.max() > POSITION_MAX:
+            bad = int(np.flatnonzero((positions < 0) | (positions > POSITION_MAX))[0])
+            raise ValueError(
+                f"servo {self.servo_ids[bad]}: position = {int(positions[bad])} "
+                f"outside 0..{POSITION_MAX}"
+            )
+        lo = positions & 0xFF
+        hi = positions >> 8
+        frames = self._frames
+        frames[:, 5] = lo
+        frames[:, 6] = hi
+        frames[:, 9] = 0xFF - ((self._fixed_sum + lo + hi) & 0xFF)
+        return frames.tobytes()
 
 
 def units_to_deg(units: float) -> float:

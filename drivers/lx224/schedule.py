@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections import deque
 
-from drivers.lx224.protocol import Command
+from drivers.lx224.protocol import LxCommand
 
 
 class ReadSchedule:
@@ -22,7 +22,7 @@ class ReadSchedule:
         self._position = 0
         self._telemetry = 0
         self._slot = 0
-        self._retry: tuple[int, Command] | None = None
+        self._retry: tuple[int, LxCommand] | None = None
         self._sweep: deque[int] | None = None
 
     @property
@@ -38,33 +38,33 @@ class ReadSchedule:
     def sweep_done(self) -> bool:
         return not self._sweep
 
-    def next(self) -> tuple[int, Command] | None:
+    def next(self) -> tuple[int, LxCommand] | None:
         """The read to send next (servo index, command); None when a sweep is done."""
         if self._sweep is not None:
-            return (self._sweep[0], Command.POS_READ) if self._sweep else None
+            return (self._sweep[0], LxCommand.POS_READ) if self._sweep else None
         if self._retry is not None:
             return self._retry
         every = self.telemetry_every
         if every and self._slot % every == every - 1:
             k = self._telemetry
-            return k // 2, Command.VIN_READ if k % 2 == 0 else Command.TEMP_READ
-        return self._position, Command.POS_READ
+            return k // 2, LxCommand.VIN_READ if k % 2 == 0 else LxCommand.TEMP_READ
+        return self._position, LxCommand.POS_READ
 
-    def sent(self, index: int, command: Command) -> None:
+    def sent(self, index: int, command: LxCommand) -> None:
         """``next()`` went out: move on."""
         if self._sweep is not None:
             self._sweep.popleft()
         elif self._retry is not None:
             self._retry = None
-        elif command is Command.POS_READ:
+        elif command is LxCommand.POS_READ:
             self._position = (index + 1) % self.n
             self._slot += 1
         else:
             self._telemetry = (self._telemetry + 1) % (2 * self.n)
             self._slot += 1
 
-    def missed(self, index: int, command: Command, consecutive: int) -> None:
+    def missed(self, index: int, command: LxCommand, consecutive: int) -> None:
         """A reply was missed: on the first miss in a row, retry with another command."""
         if consecutive == 1 and self._sweep is None:
-            other = Command.TEMP_READ if command is Command.POS_READ else Command.POS_READ
+            other = LxCommand.TEMP_READ if command is LxCommand.POS_READ else LxCommand.POS_READ
             self._retry = (index, other)

@@ -152,12 +152,12 @@ def test_sustainable_rate_is_computed_from_byte_counts(
     assert not bus.sustainable_rate(18, 0.01).writes_fit
 
 
-def test_units_direction_center_and_limits(
+def test_units_sign_center_and_limits(
     make_sim: MakeSim, make_bus: Callable[..., LX224Bus]
 ) -> None:
     sim = make_sim([1, 2])
     servos = [
-        ServoJoint(servo_id=1, name="a", center_units=600, direction=-1, lower=-0.5, upper=0.5),
+        ServoJoint(servo_id=1, name="a", center_units=600, sign=-1, lower=-0.5, upper=0.5),
         ServoJoint(servo_id=2, name="b", lower=-0.2, upper=0.3),
     ]
     bus = make_bus(sim.port, servos, tick_period=0.02, echo=False)
@@ -187,8 +187,8 @@ def test_bad_targets_are_refused_and_nothing_is_sent(
 def test_bad_configuration_is_refused_before_opening(tmp_path: object) -> None:
     with pytest.raises(ValueError, match="used twice"):
         LX224Bus("/nonexistent", joints_for([1, 1]))
-    with pytest.raises(ValueError, match="direction"):
-        ServoJoint(servo_id=1, name="x", direction=2, lower=-1, upper=1)
+    with pytest.raises(ValueError, match="sign"):
+        ServoJoint(servo_id=1, name="x", sign=2, lower=-1, upper=1)
     with pytest.raises(ValueError, match="lower < upper"):
         ServoJoint(servo_id=1, name="x", lower=1, upper=-1)
     with pytest.raises(ValueError, match="servo_id"):

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 import serial
 
-from drivers.lx224.protocol import MAX_SPEED_UNITS_S, Command, decode_reply, encode_request
+from drivers.lx224.protocol import MAX_SPEED_UNITS_S, LxCommand, decode_reply, encode_request
 from drivers.lx224.wire import BROADCAST_ID, parse_frames
 from sim_stub.lx224_bus import SimServoBus, wired_and
 from sim_stub.lx224_faults import (
@@ -28,7 +28,7 @@ MakeSim = Callable[..., SimServoBus]
 RawPort = Callable[[str], serial.Serial]
 
 
-def _ask(port: serial.Serial, servo_id: int, command: Command, n: int = 8) -> bytes:
+def _ask(port: serial.Serial, servo_id: int, command: LxCommand, n: int = 8) -> bytes:
     port.reset_input_buffer()
     port.write(encode_request(servo_id, command))
     return bytes(port.read(n))
@@ -49,7 +49,7 @@ def test_reply_is_byte_exact_and_arrives_after_its_wire_time(
     sim = make_sim([1, 2], positions=[500, 612])
     port = raw_port(sim.port)
     start = time.monotonic()
-    reply = _ask(port, 2, Command.POS_READ)
+    reply = _ask(port, 2, LxCommand.POS_READ)
     elapsed = time.monotonic() - start
     assert reply == bytes.fromhex("55 55 02 05 1C 64 02 76")
     assert elapsed >= 14 * 10 / 115200  # 6 request bytes + 8 reply bytes at 86.8 µs
@@ -63,14 +63,14 @@ def test_move_interpolates_at_the_commanded_time_and_respects_the_speed_limit(
     port = raw_port(sim.port)
     servo = sim.servo(1)
     assert not servo.loaded
-    port.write(encode_request(1, Command.MOVE_TIME_WRITE, 1000, 0))  # 500 units "at once"
+    port.write(encode_request(1, LxCommand.MOVE_TIME_WRITE, 1000, 0))  # 500 units "at once"
     time.sleep(0.1)
     moved = servo.position_units - 500
     assert servo.loaded, "a move loads the servo"
     assert moved == pytest.approx(MAX_SPEED_UNITS_S * 0.1, abs=40)  # ≈ 139 units in 0.1 s
     time.sleep(0.35)
     assert servo.position_units == pytest.approx(1000)
-    assert _values(_ask(port, 1, Command.POS_READ)) == [(1000,)]
+    assert _values(_ask(port, 1, LxCommand.POS_READ)) == [(1000,)]
     assert servo.angle_rad == pytest.approx((1000 - 500) * 0.24 * 3.141592653589793 / 180)
 
 
@@ -79,14 +79,14 @@ def test_angle_limits_clamp_moves_and_unload_holds_position(
 ) -> None:
     sim = make_sim([4])
     port = raw_port(sim.port)
-    port.write(encode_request(4, Command.ANGLE_LIMIT_WRITE, 400, 600))
+    port.write(encode_request(4, LxCommand.ANGLE_LIMIT_WRITE, 400, 600))
     time.sleep(FLASH_BUSY_S + 0.02)
-    port.write(encode_request(4, Command.MOVE_TIME_WRITE, 900, 0))
+    port.write(encode_request(4, LxCommand.MOVE_TIME_WRITE, 900, 0))
     time.sleep(0.2)
     assert sim.servo(4).position_units == pytest.approx(600)
-    port.write(encode_request(4, Command.MOVE_TIME_WRITE, 400, 1000))
+    port.write(encode_request(4, LxCommand.MOVE_TIME_WRITE, 400, 1000))
     time.sleep(0.1)
-    port.write(encode_request(4, Command.LOAD_OR_UNLOAD_WRITE, 0))
+    port.write(encode_request(4, LxCommand.LOAD_OR_UNLOAD_WRITE, 0))
     time.sleep(0.05)
     held = sim.servo(4).position_units
     time.sleep(0.1)
@@ -97,7 +97,7 @@ def test_angle_limits_clamp_moves_and_unload_holds_position(
 def test_host_sending_during_a_reply_is_a_collision(make_sim: MakeSim, raw_port: RawPort) -> None:
     sim = make_sim([1, 2])
     port = raw_port(sim.port)
-    port.write(encode_request(1, Command.POS_READ) + encode_request(2, Command.POS_READ))
+    port.write(encode_request(1, LxCommand.POS_READ) + encode_request(2, LxCommand.POS_READ))
     raw = bytes(port.read(16))
     assert sim.collisions == 1
     assert (500,) in _values(raw), "the second reply was clean"
@@ -107,7 +107,7 @@ def test_host_sending_during_a_reply_is_a_collision(make_sim: MakeSim, raw_port:
 def test_duplicate_ids_clash_into_garbage(make_sim: MakeSim, raw_port: RawPort) -> None:
     sim = make_sim([3, 3])
     port = raw_port(sim.port)
-    raw = _ask(port, 3, Command.POS_READ)
+    raw = _ask(port, 3, LxCommand.POS_READ)
     assert sim.reply_clashes == 1
     assert raw and _values(raw) == []
     assert parse_frames(raw).frames == []
@@ -126,7 +126,7 @@ def test_broadcast_reads_are_unanswered_except_id_read(
     port = raw_port(sim.port)
     port.write(bytes.fromhex("55 55 FE 03 1C E4"))  # POS_READ to broadcast
     assert port.read(8) == b""
-    assert _values(_ask(port, BROADCAST_ID, Command.ID_READ, 7)) == [(9,)]
+    assert _values(_ask(port, BROADCAST_ID, LxCommand.ID_READ, 7)) == [(9,)]
     port.write(bytes.fromhex("55 55 FE 04 0E 01 EE"))  # ID_READ with a stray parameter
     assert port.read(7) == b""
 
@@ -136,21 +136,21 @@ def test_echoing_adapter_returns_the_hosts_bytes_first(
 ) -> None:
     sim = make_sim([1], echo=True)
     port = raw_port(sim.port)
-    request = encode_request(1, Command.POS_READ)
-    raw = _ask(port, 1, Command.POS_READ, 14)
+    request = encode_request(1, LxCommand.POS_READ)
+    raw = _ask(port, 1, LxCommand.POS_READ, 14)
     assert raw.startswith(request)
     assert _values(raw) == [(500,)]
     sim.inject(Echo(False))
-    assert _ask(port, 1, Command.POS_READ, 14) == bytes.fromhex("55 55 01 05 1C F4 01 E8")
+    assert _ask(port, 1, LxCommand.POS_READ, 14) == bytes.fromhex("55 55 01 05 1C F4 01 E8")
 
 
 def test_wrong_baud_rate_gets_no_answer(make_sim: MakeSim, raw_port: RawPort) -> None:
     sim = make_sim([1])
     port = raw_port(sim.port)
     port.baudrate = 57600
-    assert _ask(port, 1, Command.POS_READ) == b""
+    assert _ask(port, 1, LxCommand.POS_READ) == b""
     port.baudrate = 115200
-    assert _values(_ask(port, 1, Command.POS_READ)) == [(500,)]
+    assert _values(_ask(port, 1, LxCommand.POS_READ)) == [(500,)]
 
 
 def test_faults(make_sim: MakeSim, raw_port: RawPort) -> None:
@@ -161,23 +161,23 @@ def test_faults(make_sim: MakeSim, raw_port: RawPort) -> None:
     sim.inject(BadChecksum(3))
     sim.inject(DelayReplies(4, 0.05))
     sim.inject(DropReplies(5, 1.0))
-    assert _ask(port, 1, Command.POS_READ) == b""
-    assert _ask(port, 2, Command.POS_READ) == b""
-    bad = _ask(port, 3, Command.POS_READ)
+    assert _ask(port, 1, LxCommand.POS_READ) == b""
+    assert _ask(port, 2, LxCommand.POS_READ) == b""
+    bad = _ask(port, 3, LxCommand.POS_READ)
     assert len(bad) == 8 and parse_frames(bad).checksum_errors == 1
     start = time.monotonic()
-    assert _values(_ask(port, 4, Command.POS_READ)) == [(500,)]
+    assert _values(_ask(port, 4, LxCommand.POS_READ)) == [(500,)]
     assert time.monotonic() - start >= 0.05
-    assert _ask(port, 5, Command.POS_READ) == b""
-    port.write(encode_request(1, Command.MOVE_TIME_WRITE, 700, 0))
-    port.write(encode_request(2, Command.MOVE_TIME_WRITE, 700, 0))
+    assert _ask(port, 5, LxCommand.POS_READ) == b""
+    port.write(encode_request(1, LxCommand.MOVE_TIME_WRITE, 700, 0))
+    port.write(encode_request(2, LxCommand.MOVE_TIME_WRITE, 700, 0))
     time.sleep(0.3)
     assert sim.servo(1).position_units == 500, "an absent servo hears nothing"
     assert sim.servo(2).position_units == pytest.approx(700), "a silent servo still obeys"
     sim.inject(StrayBytes(b"\x55\x55\x00"))
     assert port.read(3) == b"\x55\x55\x00"
     sim.clear_faults()
-    assert _values(_ask(port, 1, Command.POS_READ)) == [(500,)]
+    assert _values(_ask(port, 1, LxCommand.POS_READ)) == [(500,)]
     with pytest.raises(ValueError, match="probability"):
         sim.inject(DropReplies(1, 1.5))
     with pytest.raises(KeyError, match="ID 77"):
@@ -187,20 +187,20 @@ def test_faults(make_sim: MakeSim, raw_port: RawPort) -> None:
 def test_servo_is_deaf_while_its_flash_is_written(make_sim: MakeSim, raw_port: RawPort) -> None:
     sim = make_sim([1])
     port = raw_port(sim.port)
-    port.write(encode_request(1, Command.TEMP_MAX_LIMIT_WRITE, 70))
-    assert _ask(port, 1, Command.TEMP_MAX_LIMIT_READ, 7) == b""
+    port.write(encode_request(1, LxCommand.TEMP_MAX_LIMIT_WRITE, 70))
+    assert _ask(port, 1, LxCommand.TEMP_MAX_LIMIT_READ, 7) == b""
     time.sleep(FLASH_BUSY_S)
-    assert _values(_ask(port, 1, Command.TEMP_MAX_LIMIT_READ, 7)) == [(70,)]
+    assert _values(_ask(port, 1, LxCommand.TEMP_MAX_LIMIT_READ, 7)) == [(70,)]
 
 
 def test_over_temperature_unloads_and_refuses_moves(make_sim: MakeSim, raw_port: RawPort) -> None:
     sim = make_sim([1])
     port = raw_port(sim.port)
-    port.write(encode_request(1, Command.LOAD_OR_UNLOAD_WRITE, 1))
+    port.write(encode_request(1, LxCommand.LOAD_OR_UNLOAD_WRITE, 1))
     sim.servo(1).temperature_c = 90
-    assert _values(_ask(port, 1, Command.TEMP_READ, 7)) == [(90,)]
+    assert _values(_ask(port, 1, LxCommand.TEMP_READ, 7)) == [(90,)]
     assert not sim.servo(1).loaded and sim.servo(1).error_bits == 1
-    port.write(encode_request(1, Command.MOVE_TIME_WRITE, 900, 0))
+    port.write(encode_request(1, LxCommand.MOVE_TIME_WRITE, 900, 0))
     time.sleep(0.05)
     assert sim.servo(1).position_units == 500
 
@@ -209,10 +209,10 @@ def test_eeprom_persists_across_simulator_instances(tmp_path: Path, raw_port: Ra
     path = tmp_path / "eeprom.json"
     with SimServoBus([1, 2], eeprom_path=path) as sim:
         port = raw_port(sim.port)
-        port.write(encode_request(2, Command.ID_WRITE, 12))
+        port.write(encode_request(2, LxCommand.ID_WRITE, 12))
         time.sleep(FLASH_BUSY_S)
-        port.write(encode_request(1, Command.ANGLE_OFFSET_ADJUST, -20))
-        port.write(encode_request(1, Command.ANGLE_OFFSET_WRITE))
+        port.write(encode_request(1, LxCommand.ANGLE_OFFSET_ADJUST, -20))
+        port.write(encode_request(1, LxCommand.ANGLE_OFFSET_WRITE))
         time.sleep(FLASH_BUSY_S + 0.02)
         port.close()
     saved = json.loads(path.read_text())["servos"]
