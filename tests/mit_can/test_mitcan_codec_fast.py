@@ -51,8 +51,11 @@ def near_codes(scale: float, bits: int) -> st.SearchStrategy[float]:
     a rounding difference between two encoders changes the truncated code."""
     code = st.integers(-2, (1 << bits) + 1)
     exact = code.map(lambda c: uint_to_float(c, -scale, scale, bits))
-    return st.one_of(exact, exact.map(lambda x: math.nextafter(x, math.inf)),
-                     exact.map(lambda x: math.nextafter(x, -math.inf)))
+    return st.one_of(
+        exact,
+        exact.map(lambda x: math.nextafter(x, math.inf)),
+        exact.map(lambda x: math.nextafter(x, -math.inf)),
+    )
 
 
 @functools.cache
@@ -73,8 +76,10 @@ def targets(joint: MotorJoint) -> st.SearchStrategy[Targets]:
     """(q, v, kp, kd, t) for ``joint``: q in joint units, the limits themselves included."""
     lim = joint.motor_limits
     return st.tuples(
-        st.one_of(anything(lim.p_max, P_BITS).map(joint.to_joint),
-                  st.sampled_from([joint.lower, joint.upper])),
+        st.one_of(
+            anything(lim.p_max, P_BITS).map(joint.to_joint),
+            st.sampled_from([joint.lower, joint.upper]),
+        ),
         anything(lim.v_max, 12),
         anything(lim.kp_max / 2, 12).map(lambda x: x + lim.kp_max / 2),
         anything(lim.kd_max / 2, 12).map(lambda x: x + lim.kd_max / 2),
@@ -116,15 +121,27 @@ def test_command_encoder_matches_the_reference_on_a_random_sweep() -> None:
 
     for k in range(20):
         zero, lower = rng.uniform(-3, 3), rng.uniform(-6, 6)
-        joint = MotorJoint(2, "j", lower, lower + rng.uniform(0.01, 3), kp=0.0, kd=0.0,
-                           model=rng.choice(sorted(MODELS)), sign=rng.choice((1, -1)),
-                           zero_offset=zero)
+        joint = MotorJoint(
+            2,
+            "j",
+            lower,
+            lower + rng.uniform(0.01, 3),
+            kp=0.0,
+            kd=0.0,
+            model=rng.choice(sorted(MODELS)),
+            sign=rng.choice((1, -1)),
+            zero_offset=zero,
+        )
         lim = joint.motor_limits
         encoder = CommandEncoder(joint)
         for _ in range(3000):
-            args = (joint.to_joint(value(lim.p_max, 16)), value(lim.v_max, 12),
-                    value(lim.kp_max / 2, 12, lim.kp_max / 2),
-                    value(lim.kd_max / 2, 12, lim.kd_max / 2), value(lim.t_max, 12))
+            args = (
+                joint.to_joint(value(lim.p_max, 16)),
+                value(lim.v_max, 12),
+                value(lim.kp_max / 2, 12, lim.kp_max / 2),
+                value(lim.kd_max / 2, 12, lim.kd_max / 2),
+                value(lim.t_max, 12),
+            )
             assert encoder.frame(*args) == _reference(joint, args), (k, joint, args)
 
 
@@ -185,8 +202,14 @@ def _unwrap(raws: list[int]) -> list[int]:
 @given(
     joint=joints(),
     frames=st.lists(
-        st.tuples(st.integers(0, 65535), st.integers(0, 4095), st.integers(0, 4095),
-                  st.integers(0, 255), st.integers(0, 255), st.booleans()),
+        st.tuples(
+            st.integers(0, 65535),
+            st.integers(0, 4095),
+            st.integers(0, 4095),
+            st.integers(0, 255),
+            st.integers(0, 255),
+            st.booleans(),
+        ),
         min_size=1,
         max_size=30,
     ),
@@ -198,8 +221,9 @@ def test_reply_decoder_is_bit_identical_to_the_reference(
     decoder = ReplyDecoder(joint)
     codes = _unwrap([p for p, *_ in frames])
     for (p, v, t, temp, err, long_form), code in zip(frames, codes, strict=True):
-        data = bytes((joint.can_id, p >> 8, p & 0xFF, v >> 4, ((v & 0xF) << 4) | (t >> 8),
-                      t & 0xFF)) + (bytes((temp, err)) if long_form else b"")
+        data = bytes(
+            (joint.can_id, p >> 8, p & 0xFF, v >> 4, ((v & 0xF) << 4) | (t >> 8), t & 0xFF)
+        ) + (bytes((temp, err)) if long_form else b"")
         decoder.decode(data)
         ref = unpack_reply(lim, data)
         assert decoder.position == joint.to_joint(uint_to_float(code, -lim.p_max, lim.p_max, 16))
