@@ -5,6 +5,6 @@ pure wire-and-meaning modules (``encode``, ``parse``); :mod:`~drivers.imu.mounti
 the sensor's attitude into the body's; :mod:`~drivers.imu.reader` owns the serial port.
 """
 
-from drivers.imu.reader import PROTOCOLS, Attitude, ImuCounters, ImuReader
+from drivers.imu.reader import PROTOCOLS, ImuCounters, ImuReader, ImuSample
 
-__all__ = ["PROTOCOLS", "Attitude", "ImuCounters", "ImuReader"]
+__all__ = ["PROTOCOLS", "ImuCounters", "ImuReader", "ImuSample"]

@@ -37,8 +37,9 @@ from drivers.imu.protocol import ImuProtocol
 PROTOCOLS: dict[str, ImuProtocol] = {p.name: p for p in (witmotion.PROTOCOL, bno08x_rvc.PROTOCOL)}
 
 
-class Attitude(NamedTuple):
-    """Body attitude: Z-Y-X roll, pitch, yaw [rad] and the poll time it arrived [s]."""
+class ImuSample(NamedTuple):
+    """One IMU reading: the body attitude, Z-Y-X roll, pitch, yaw [rad], and the poll time it
+    arrived [s]."""
 
     roll: float
     pitch: float
@@ -118,7 +119,7 @@ class ImuReader:
             ) from err
         self._port: serial.SerialBase | None = port
         self._rest = b""
-        self._attitude: Attitude | None = None
+        self._attitude: ImuSample | None = None
         self._fault: str | None = None
         self._frames = self._checksum_errors = self._resyncs = 0
         self._ignored = self._io_errors = self._bytes = 0
@@ -161,11 +162,11 @@ class ImuReader:
             sensor = self._protocol.attitude(frame)
             if sensor is not None:
                 roll, pitch, yaw = self._mounting.body_attitude(*sensor)
-                self._attitude = Attitude(roll, pitch, yaw, now)
+                self._attitude = ImuSample(roll, pitch, yaw, now)
                 break
 
     @property
-    def attitude(self) -> Attitude | None:
+    def attitude(self) -> ImuSample | None:
         """The latest body attitude, or None before the first attitude frame."""
         return self._attitude
 
