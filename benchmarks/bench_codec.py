@@ -14,8 +14,9 @@ LX-224HV (docs/ref/lx224hv.md §1–2), 18 servos on one bus:
 - the same through the table-driven ``encode_request``, one frame at a time;
 - **POS_READ reply**: an 8-byte reply → its value (``parse_frames`` then ``decode_reply``).
 
-Each row times blocks of calls (a block's time over its size is one sample), so the clock
-adds nothing per frame; median and p99 are over the blocks. ``frames/s`` is one core at the
+Each row times blocks of calls in CPU time of the calling thread (a block's time over its
+size is one sample), so neither the clock nor other processes add to a frame; median and
+p99 are over the blocks. ``frames/s`` is one core at the
 median; ``/wire`` is the median over the frame's wire time: a worst-case 8-byte CAN frame
 at 1 Mbit/s is 135 µs, a 10-byte MOVE_TIME_WRITE at 115200 baud 8N1 868 µs, an 8-byte
 POS_READ reply 694 µs. No timing is asserted.
@@ -51,9 +52,9 @@ def _blocks(run: Callable[[], None], calls: int, blocks: int) -> np.ndarray:
     run()  # warm-up
     samples = np.empty(blocks)
     for b in range(blocks):
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         run()
-        samples[b] = (time.perf_counter() - t0) / calls
+        samples[b] = (time.thread_time() - t0) / calls
     return samples
 
 

@@ -269,7 +269,7 @@ def run_lockstep(device: Device, cycle: str, cycles: int) -> Row:
         for k in range(cycles):
             c0 = time.thread_time()
             for p, port in enumerate(ports):
-                units = np.rint(500 + 70 * np.sin(0.2 * k + np.arange(per_bus))).astype(np.int64)
+                units = [round(500 + 70 * np.sin(0.2 * k + i)) for i in range(per_bus)]
                 frames = moves[p].encode(units)
                 for i in range(per_bus):
                     port.write(frames[i * MOVE_BYTES : (i + 1) * MOVE_BYTES])

@@ -22,6 +22,7 @@ from drivers.lx224.protocol import MOVE_TIME_MAX_MS, POSITION_MAX, UNIT_RAD, Mov
 from drivers.lx224.wire import MAX_SERVO_ID
 
 FloatArray = npt.NDArray[np.float64]
+_finite = math.isfinite
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -83,18 +84,24 @@ class JointMap:
         self.upper = np.array([j.upper for j in joints])
         self.center = np.array([float(j.center_units) for j in joints])
         self.sign = np.array([float(j.sign) for j in joints])
+        self._mapping = tuple((j.lower, j.upper, j.center_units, j.sign) for j in joints)
         self._moves = MoveBatch(ids, time_ms)
 
-    def to_units(self, radians: FloatArray) -> npt.NDArray[np.int64]:
-        """Joint radians → servo units, clamped to the joint limits and to 0–1000: what
-        :meth:`ServoJoint.to_units` gives joint by joint, the same expressions vectorised.
+    def to_units(self, radians: FloatArray) -> list[int]:
+        """Joint radians → servo units, clamped to the joint limits and to 0–1000: exactly
+        :meth:`ServoJoint.to_units` joint by joint (the same expressions, in one loop: for
+        a bus's few servos numpy's per-call overhead costs more than it saves).
         ValueError, naming the joints, for non-finite targets."""
-        if not np.isfinite(radians).all():
-            bad = [self.names[i] for i in np.flatnonzero(~np.isfinite(radians))]
-            raise ValueError(f"non-finite joint targets for {bad}")
-        clamped = np.minimum(np.maximum(radians, self.lower), self.upper)
-        units = np.rint(self.center + clamped * self.sign / UNIT_RAD)
-        return np.minimum(np.maximum(units, 0), POSITION_MAX).astype(np.int64)
+        values: list[float] = radians.tolist()
+        units = []
+        for (lower, upper, center, sign), x in zip(self._mapping, values, strict=True):
+            if not _finite(x):
+                bad = [name for name, y in zip(self.names, values, strict=True) if not _finite(y)]
+                raise ValueError(f"non-finite joint targets for {bad}")
+            q = lower if x < lower else upper if x > upper else x
+            u = round(center + sign * q / UNIT_RAD)
+            units.append(0 if u < 0 else POSITION_MAX if u > POSITION_MAX else u)
+        return units
 
     def to_radians(self, units: npt.NDArray[np.float64]) -> FloatArray:
         """Servo units (NaN allowed) → joint radians."""

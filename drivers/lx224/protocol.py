@@ -30,7 +30,6 @@ from enum import IntEnum
 from functools import cached_property
 
 import numpy as np
-import numpy.typing as npt
 
 from drivers.lx224.wire import BROADCAST_ID, HEADER, MAX_SERVO_ID, Frame
 
@@ -253,11 +252,11 @@ def decode_reply(frame: Frame) -> Message | None:
 class MoveBatch:
     """MOVE_TIME_WRITE to every servo of a bus, one move time: the tick's fast path.
 
-    ``servo_ids`` the servos in array order (0–254), ``time_ms`` the move time (0–30000).
+    ``servo_ids`` the servos in order (0–254), ``time_ms`` the move time (0–30000).
     :meth:`encode` returns the bytes of ``encode_request(i, MOVE_TIME_WRITE, position,
-    time_ms)`` for every servo, concatenated: the frames are prebuilt, and per call only
-    the two position bytes and the checksum of each are written, vectorised, into one
-    preallocated array.
+    time_ms)`` for every servo, concatenated. All 1001 frames of every servo are built at
+    construction (vectorised; some 50 kB per servo), so a tick only looks them up and
+    joins them: one allocation, no arithmetic.
     """
 
     def __init__(self, servo_ids: Sequence[int], time_ms: int) -> None:
@@ -266,41 +265,45 @@ class MoveBatch:
             Frame(servo_id, int(LxCommand.MOVE_TIME_WRITE))  # ValueError for an impossible ID
         if not (isinstance(time_ms, int) and 0 <= time_ms <= MOVE_TIME_MAX_MS):
             raise ValueError(f"time_ms = {time_ms!r} outside 0..{MOVE_TIME_MAX_MS}")
-        n = len(ids)
         length = SPECS[LxCommand.MOVE_TIME_WRITE].request.length
-        frames = np.zeros((n, length + 3), dtype=np.uint8)
-        frames[:, 0:2] = np.frombuffer(HEADER, dtype=np.uint8)
-        frames[:, 2] = ids
-        frames[:, 3] = length
-        frames[:, 4] = int(LxCommand.MOVE_TIME_WRITE)
-        frames[:, 7] = time_ms & 0xFF
-        frames[:, 8] = time_ms >> 8
+        size = length + 3
+        servo = np.array(ids, dtype=np.int64)[:, None]
+        position = np.arange(POSITION_MAX + 1, dtype=np.int64)[None, :]
+        fields = [
+            *(np.full_like(position, b) for b in HEADER),
+            servo,
+            np.full_like(position, length),
+            np.full_like(position, int(LxCommand.MOVE_TIME_WRITE)),
+            position & 0xFF,
+            position >> 8,
+            np.full_like(position, time_ms & 0xFF),
+            np.full_like(position, time_ms >> 8),
+        ]
+        body = fields[2:]
+        fields.append(0xFF - (sum(body[1:], body[0]) & 0xFF))  # the checksum, wire.checksum
+        shape = (len(ids), POSITION_MAX + 1)
+        frames = np.stack([np.broadcast_to(f, shape) for f in fields], axis=-1)
+        blob = frames.astype(np.uint8).tobytes()
+        per_servo = size * (POSITION_MAX + 1)
         self.servo_ids = tuple(ids)
         self.time_ms = time_ms
-        self._frames = frames
-        self._fixed_sum = frames[:, 2:5].sum(axis=1, dtype=np.int64) + (time_ms & 0xFF) + (
-            time_ms >> 8
-        )
+        self._tables = [
+            [blob[k : k + size] for k in range(start, start + per_servo, size)]
+            for start in range(0, len(blob), per_servo)
+        ]
 
-    def encode(self, positions: npt.NDArray[np.int64]) -> bytes:
-        """All frames for ``positions`` (0–1000, one per servo); ValueError, naming the
-        servo, for a wrong shape or a position out of range (nothing is encoded)."""
-        n = len(self.servo_ids)
-        if positions.shape != (n,):
-            raise ValueError(f"expected {n} positions, got shape {positions.shape}")
-        if positions.min() < 0 or positions.max() > POSITION_MAX:
-            bad = int(np.flatnonzero((positions < 0) | (positions > POSITION_MAX))[0])
+    def encode(self, positions: Sequence[int]) -> bytes:
+        """All frames for ``positions`` (0–1000, one per servo, in order); ValueError,
+        naming the servo, for a wrong length or a position out of range."""
+        if len(positions) != len(self._tables):
+            raise ValueError(f"expected {len(self._tables)} positions, got {len(positions)}")
+        if min(positions) < 0 or max(positions) > POSITION_MAX:
+            bad = next(k for k, p in enumerate(positions) if not 0 <= p <= POSITION_MAX)
             raise ValueError(
-                f"servo {self.servo_ids[bad]}: position = {int(positions[bad])} "
+                f"servo {self.servo_ids[bad]}: position = {positions[bad]} "
                 f"outside 0..{POSITION_MAX}"
             )
-        lo = positions & 0xFF
-        hi = positions >> 8
-        frames = self._frames
-        frames[:, 5] = lo
-        frames[:, 6] = hi
-        frames[:, 9] = 0xFF - ((self._fixed_sum + lo + hi) & 0xFF)
-        return frames.tobytes()
+        return b"".join([table[p] for table, p in zip(self._tables, positions, strict=True)])
 
 
 def units_to_deg(units: float) -> float:

@@ -47,7 +47,7 @@ def test_move_batch_is_byte_identical_to_the_table_encoder(
         positions = data.draw(
             st.lists(st.integers(0, POSITION_MAX), min_size=len(servo_ids), max_size=len(servo_ids))
         )
-        assert batch.encode(np.array(positions)) == _reference(servo_ids, positions, time_ms)
+        assert batch.encode(positions) == _reference(servo_ids, positions, time_ms)
 
 
 @given(
@@ -63,12 +63,12 @@ def test_out_of_range_positions_are_refused_by_both_and_change_nothing(
     where = data.draw(st.integers(0, n - 1))
     positions = [*good[:where], bad, *good[where + 1 :]]
     batch = MoveBatch(servo_ids, 20)
-    before = batch.encode(np.array(good))
+    before = batch.encode(good)
     with pytest.raises(ValueError, match=f"servo {servo_ids[where]}: position = {bad} outside"):
-        batch.encode(np.array(positions))
+        batch.encode(positions)
     with pytest.raises(ValueError, match=f"position = {bad} outside"):
         _reference(servo_ids, positions, 20)
-    assert batch.encode(np.array(good)) == before
+    assert batch.encode(good) == before
 
 
 def test_bad_batches_are_refused_with_a_clear_error() -> None:
@@ -76,8 +76,8 @@ def test_bad_batches_are_refused_with_a_clear_error() -> None:
         MoveBatch([1, 255], 20)
     with pytest.raises(ValueError, match="time_ms = 30001"):
         MoveBatch([1], 30001)
-    with pytest.raises(ValueError, match=r"expected 2 positions, got shape \(3,\)"):
-        MoveBatch([1, 2], 20).encode(np.array([500, 500, 500]))
+    with pytest.raises(ValueError, match="expected 2 positions, got 3"):
+        MoveBatch([1, 2], 20).encode([500, 500, 500])
 
 
 @st.composite
@@ -123,7 +123,7 @@ def test_joint_map_units_are_the_per_joint_definition(
     for _ in range(3):
         q = [data.draw(angles(j)) for j in joints]
         want = [j.to_units(x) for j, x in zip(joints, q, strict=True)]
-        assert jmap.to_units(np.array(q)).tolist() == want
+        assert jmap.to_units(np.array(q)) == want
         assert jmap.encode_moves(np.array(q)) == _reference(list(jmap.ids), want, 20)
 
 

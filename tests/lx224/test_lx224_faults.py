@@ -83,7 +83,7 @@ def test_servo_that_stops_answering_is_reported_within_a_few_ticks(
     assert all(h.responding for h in _others(bus)), bus.health
     reached = np.array([s.position_units for s in sim.servos])
     others = [i for i in range(6) if i != FAULTY - 1]
-    expected = bus._map.to_units(last)
+    expected = np.array(bus._map.to_units(last))
     assert np.abs(reached[others] - expected[others]).max() <= 1.0, "others keep being driven"
     health = _faulty(bus)
     assert health.replies_missed >= 2
