@@ -27,9 +27,10 @@ reply         :class:`ReplyDecoder` (joint units)         :func:`pack_reply`
 
 :func:`pack_command` / :func:`pack_joint_command` and :func:`unpack_reply` are the
 spec-literal definitions of the host side, written as the firmware's ``math_ops.c`` and the
-byte table read; the fast classes precompute their constants, evaluate the very same
-floating-point expressions (so their output is bit-identical, which the property tests in
-``tests/mit_can/test_mitcan_codec.py`` check) and are what the driver uses. They stay
+byte table read; the fast classes, which the driver uses, precompute their constants. The
+encoder evaluates the very same floating-point expressions as the reference, so its bytes
+are identical; the decoder folds them into one multiply-add per field, equal to the last
+ulp or two (property tests in ``tests/mit_can/test_mitcan_codec_fast.py``). Both stay
 scalar: a bus carries three motors, too few for numpy's per-call overhead to pay.
 """
 
@@ -376,41 +377,45 @@ class ReplyDecoder:
     """The reply frames of one motor → its latest state in joint units: the driver's fast
     path.
 
-    Each :meth:`decode` is bit-identical to :func:`unpack_reply` followed by the joint
-    mapping (``joint.to_joint`` of the position, ``joint.sign ·`` velocity and torque),
-    with one difference the firmware forces: the 16-bit position field wraps at ±P_MAX
-    (docs/ref/mit-can.md §1 "Wrap-around"), so the position is decoded from the code
-    unwrapped across replies (each step taken as the shorter way round, so the motor must
-    move less than half the range between replies). The same expressions as the reference,
-    constants worked out once, the state kept in attributes (one call per reply, nothing
-    allocated but the floats). The frame's length is the caller's to check.
+    Each :meth:`decode` gives the values of :func:`unpack_reply` followed by the joint
+    mapping (``joint.to_joint`` of the position, ``joint.sign ·`` velocity and torque), to
+    the last bits of rounding: every field is one multiply-add, ``code · a + b``, with the
+    firmware's scale and the joint mapping folded into ``a`` and ``b`` (the reference
+    rounds four times, this twice; both are within an ulp or two of the exact value). The
+    16-bit position field wraps at ±P_MAX (docs/ref/mit-can.md §1 "Wrap-around"), so the
+    position is decoded from the code unwrapped across replies, each step taken the
+    shorter way round (the motor must move less than half the range between replies).
+    The state lives in attributes: one call per reply, nothing allocated but the floats.
+    A frame of another length than ``joint.reply_length`` is refused, and changes nothing.
     """
 
     __slots__ = (
+        "_a_p",
+        "_a_t",
+        "_a_v",
+        "_b_p",
+        "_b_t",
+        "_b_v",
         "_code",
+        "_length",
         "_raw",
         "error_code",
-        "p_lo",
-        "p_span",
         "position",
-        "sign",
-        "t_lo",
-        "t_span",
         "temperature",
         "torque",
-        "v_lo",
-        "v_span",
         "velocity",
-        "zero",
     )
 
     def __init__(self, joint: MotorJoint) -> None:
-        lim = joint.motor_limits
-        self.sign = joint.sign
-        self.zero = joint.zero_offset
-        self.p_lo, self.p_span = -lim.p_max, lim.p_max - -lim.p_max
-        self.v_lo, self.v_span = -lim.v_max, lim.v_max - -lim.v_max
-        self.t_lo, self.t_span = -lim.t_max, lim.t_max - -lim.t_max
+        lim, s = joint.motor_limits, joint.sign
+        # joint = zero + s · (code · span / (2^bits − 1) − max) = code · a + b, per field.
+        self._a_p = s * (lim.p_max - -lim.p_max) / _P_CODES
+        self._b_p = joint.zero_offset - s * lim.p_max
+        self._a_v = s * (lim.v_max - -lim.v_max) / _V_CODES
+        self._b_v = -s * lim.v_max
+        self._a_t = s * (lim.t_max - -lim.t_max) / _T_CODES
+        self._b_t = -s * lim.t_max
+        self._length = joint.reply_length
         self.position = math.nan  # [rad], unwrapped; NaN until a reply (or after forget)
         self.velocity = math.nan  # [rad/s]
         self.torque = math.nan  # [N·m]
@@ -424,19 +429,22 @@ class ReplyDecoder:
         self._code = None
         self.position = math.nan
 
-    def decode(self, data: bytes | bytearray) -> None:
-        """Take one 6- or 8-byte reply into the attributes."""
+    def decode(self, data: bytes | bytearray) -> bool:
+        """Take one reply into the attributes; False if its length is not the joint's."""
+        n = len(data)
+        if n != self._length:
+            return False
         raw = (data[1] << 8) | data[2]
         code = self._code
         code = raw if code is None else code + ((raw - self._raw + 0x8000) & 0xFFFF) - 0x8000
         self._code, self._raw = code, raw
-        s = self.sign
-        self.position = self.zero + s * (code * self.p_span / _P_CODES + self.p_lo)
-        self.velocity = s * (((data[3] << 4) | (data[4] >> 4)) * self.v_span / _V_CODES + self.v_lo)
-        self.torque = s * ((((data[4] & 0xF) << 8) | data[5]) * self.t_span / _T_CODES + self.t_lo)
-        if len(data) == 8:
+        self.position = code * self._a_p + self._b_p
+        self.velocity = ((data[3] << 4) | (data[4] >> 4)) * self._a_v + self._b_v
+        self.torque = (((data[4] & 0xF) << 8) | data[5]) * self._a_t + self._b_t
+        if n == 8:
             self.temperature = data[6]
             self.error_code = data[7]
+        return True
 
 
 def special_frame(kind: Special) -> bytes:

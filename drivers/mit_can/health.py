@@ -125,10 +125,9 @@ class MotorTrack:
 
     def on_reply(self, data: bytearray | bytes, now: float) -> bool:
         """Take one reply frame; ``False`` (and counted) if its length is not configured."""
-        if len(data) != self.joint.reply_length:
+        if not self._decode(data):
             self.malformed += 1
             return False
-        self._decode(data)
         self.last_reply = now
         self.waiting_since = None
         self.replies_this_collect += 1

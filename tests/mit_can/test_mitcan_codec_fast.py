@@ -1,8 +1,8 @@
-"""The driver's fast codec is the spec-literal one, bit for bit (issue 13, docs/ref/mit-can.md §1).
+"""The driver's fast codec is the spec-literal one (issue 13, docs/ref/mit-can.md §1).
 
-:class:`CommandEncoder` must send exactly the bytes of :func:`pack_joint_command` and
-:class:`ReplyDecoder` must read exactly the values of :func:`unpack_reply` plus the joint
-mapping, for any joint and any input: out of range, infinite, on a code boundary or NaN.
+:class:`CommandEncoder` must send exactly the bytes of :func:`pack_joint_command`, for any
+joint and any input: out of range, infinite, on a code boundary or NaN. :class:`ReplyDecoder`
+must read the values of :func:`unpack_reply` plus the joint mapping, to the rounding.
 """
 
 from __future__ import annotations
@@ -34,14 +34,24 @@ from drivers.mit_can.models import MODELS, MotorJoint
 def joints(draw: st.DrawFn) -> MotorJoint:
     """Any valid joint: every model's ranges, either sign, limits anywhere in ±12 rad motor."""
     model = draw(st.sampled_from(sorted(MODELS)))
+    length = draw(st.sampled_from([6, 8]))
     if draw(st.booleans()):  # the full motor range, where the band touches codes 0 and 65535
-        return MotorJoint(1, "full", -12.5, 12.5, kp=0.0, kd=0.0, model=model)
+        return MotorJoint(1, "full", -12.5, 12.5, kp=0.0, kd=0.0, model=model, reply_length=length)
     zero = draw(st.floats(-3, 3))
     lower = draw(st.floats(-6, 6))
     width = draw(st.floats(0.01, 3))
     sign = draw(st.sampled_from([1, -1]))
     return MotorJoint(
-        2, "j", lower, lower + width, kp=0.0, kd=0.0, model=model, sign=sign, zero_offset=zero
+        2,
+        "j",
+        lower,
+        lower + width,
+        kp=0.0,
+        kd=0.0,
+        model=model,
+        sign=sign,
+        zero_offset=zero,
+        reply_length=length,
     )
 
 
@@ -199,6 +209,12 @@ def _unwrap(raws: list[int]) -> list[int]:
     return codes
 
 
+def _close(fast: float, ref: float, scale: float) -> bool:
+    """Equal but for rounding: either form rounds at most four times, each time by at most
+    half an ulp of a value no larger than ``scale`` (the field's range plus the result)."""
+    return abs(fast - ref) <= 4 * math.ulp(scale + abs(ref))
+
+
 @given(
     joint=joints(),
     frames=st.lists(
@@ -208,33 +224,51 @@ def _unwrap(raws: list[int]) -> list[int]:
             st.integers(0, 4095),
             st.integers(0, 255),
             st.integers(0, 255),
-            st.booleans(),
         ),
         min_size=1,
         max_size=30,
     ),
 )
-def test_reply_decoder_is_bit_identical_to_the_reference(
-    joint: MotorJoint, frames: list[tuple[int, int, int, int, int, bool]]
+def test_reply_decoder_gives_the_reference_values(
+    joint: MotorJoint, frames: list[tuple[int, int, int, int, int]]
 ) -> None:
     lim, s = joint.motor_limits, joint.sign
     decoder = ReplyDecoder(joint)
     codes = _unwrap([p for p, *_ in frames])
-    for (p, v, t, temp, err, long_form), code in zip(frames, codes, strict=True):
+    for (p, v, t, temp, err), code in zip(frames, codes, strict=True):
         data = bytes(
             (joint.can_id, p >> 8, p & 0xFF, v >> 4, ((v & 0xF) << 4) | (t >> 8), t & 0xFF)
-        ) + (bytes((temp, err)) if long_form else b"")
-        decoder.decode(data)
+        ) + (bytes((temp, err)) if joint.reply_length == 8 else b"")
+        assert decoder.decode(data)
         ref = unpack_reply(lim, data)
-        assert decoder.position == joint.to_joint(uint_to_float(code, -lim.p_max, lim.p_max, 16))
+        want = joint.to_joint(uint_to_float(code, -lim.p_max, lim.p_max, 16))  # unwrapped
+        assert _close(decoder.position, want, lim.p_max + abs(joint.zero_offset))
         if code == p:
-            assert decoder.position == joint.to_joint(ref.position)
-        assert decoder.velocity == s * ref.velocity
-        assert decoder.torque == s * ref.torque
-        if long_form:
+            assert want == joint.to_joint(ref.position)
+        assert _close(decoder.velocity, s * ref.velocity, lim.v_max)
+        assert _close(decoder.torque, s * ref.torque, lim.t_max)
+        if joint.reply_length == 8:
             assert (decoder.temperature, decoder.error_code) == (ref.temperature, ref.error_code)
     decoder.forget_position()
     assert math.isnan(decoder.position)
+
+
+@given(joint=joints(), length=st.integers(0, 12))
+def test_a_reply_of_the_wrong_length_is_refused_and_changes_nothing(
+    joint: MotorJoint, length: int
+) -> None:
+    lim = joint.motor_limits
+    decoder = ReplyDecoder(joint)
+    decoder.decode(
+        pack_reply(lim, joint.can_id, 1.0, 2.0, 3.0, temperature=30, error_code=0)[
+            : joint.reply_length
+        ]
+    )
+    before = (decoder.position, decoder.velocity, decoder.torque, decoder.temperature)
+    accepted = decoder.decode(bytes(range(7, 7 + length)))
+    assert accepted == (length == joint.reply_length)
+    if not accepted:
+        assert (decoder.position, decoder.velocity, decoder.torque, decoder.temperature) == before
 
 
 @given(
@@ -247,8 +281,10 @@ def test_reply_round_trips_within_one_code(joint: MotorJoint, p: float, v: float
     lim = joint.motor_limits
     decoder = ReplyDecoder(joint)
     vel, tau = v * lim.v_max, t * lim.t_max
-    decoder.decode(pack_reply(lim, joint.can_id, p, vel, tau, temperature=30, error_code=0))
+    reply = pack_reply(lim, joint.can_id, p, vel, tau, temperature=30, error_code=0)
+    assert decoder.decode(reply[: joint.reply_length])
     assert abs(decoder.position - joint.to_joint(p)) <= 2 * lim.p_max / 65535 * 1.001
     assert abs(decoder.velocity - joint.sign * vel) <= 2 * lim.v_max / 4095 * 1.001
     assert abs(decoder.torque - joint.sign * tau) <= 2 * lim.t_max / 4095 * 1.001
-    assert (decoder.temperature, decoder.error_code) == (30, 0)
+    if joint.reply_length == 8:
+        assert (decoder.temperature, decoder.error_code) == (30, 0)
