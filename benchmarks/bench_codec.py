@@ -6,7 +6,9 @@ MIT CAN (docs/ref/mit-can.md §1), one AK80-9 joint with a sign flip and a zero 
   encodes them (a tenth of the inputs out of range, so the clamps are exercised);
 - **reply decode**: an 8-byte reply → the motor's unwrapped joint position, velocity and
   torque, as the driver books every reply;
-- the same two through the spec-literal reference functions of the codec (motor units).
+- the same two through the spec-literal reference functions of the codec (motor units);
+- **command + reply**: one motor's share of a tick, both through the driver (its wire time
+  is both frames').
 
 LX-224HV (docs/ref/lx224hv.md §1–2), 18 servos on one bus:
 
@@ -100,12 +102,18 @@ def mit_rows(blocks: int, rng: np.random.Generator) -> list[tuple[str, np.ndarra
         for data in replies:
             unpack_reply(lim, data)
 
+    def pair_fast() -> None:  # one motor's share of a tick: its command and its reply
+        for (a, b, c, d, e), data in zip(inputs, replies, strict=True):
+            frame(a, b, c, d, e)
+            on_reply(data, 0.0)
+
     wire = frame_bits(8) / CAN_BITRATE
     return [
         ("MIT command encode (driver)", _blocks(encode_fast, n, blocks), wire),
         ("MIT command encode (reference)", _blocks(encode_reference, n, blocks), wire),
         ("MIT reply decode (driver)", _blocks(decode_fast, n, blocks), wire),
         ("MIT reply decode (reference)", _blocks(decode_reference, n, blocks), wire),
+        ("MIT command + reply (driver)", _blocks(pair_fast, n, blocks), 2 * wire),
     ]
 
 

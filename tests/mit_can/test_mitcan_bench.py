@@ -1,4 +1,4 @@
-"""The CAN + IMU benchmark still runs (``--quick``); its numbers are not asserted."""
+"""The CAN + IMU and the codec benchmarks still run (``--quick``); no number is asserted."""
 
 from __future__ import annotations
 
@@ -33,3 +33,24 @@ def test_bench_can_imu_quick_prints_its_table() -> None:
         assert row in out
     assert "× burst" in out and "× target" in out
     assert "IMU" in out
+
+
+def test_bench_codec_quick_prints_its_table() -> None:
+    result = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "bench_codec.py"), "--quick"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+        cwd=ROOT,
+    )
+    assert result.returncode == 0, result.stderr
+    for row in (
+        "MIT command encode (driver)",
+        "MIT reply decode (driver)",
+        "MIT command + reply (driver)",
+        "LX MOVE_TIME_WRITE batch (driver)",
+        "LX POS_READ reply decode",
+    ):
+        assert row in result.stdout
+    assert "frames/s" in result.stdout and "/wire" in result.stdout
