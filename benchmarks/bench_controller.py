@@ -36,7 +36,7 @@ from scipy.integrate import solve_ivp
 from controllers.cpg import GDCPG
 from controllers.gaits import QUADRUPED_GAITS, gaits_for
 from controllers.layout import RobotLayout, hexapod_layout, quadruped_layout
-from controllers.locomotion import Attitude, Command, Locomotion
+from controllers.locomotion import Attitude, GaitCommand, Locomotion
 
 WALK = QUADRUPED_GAITS["walk"]
 N4 = 4
@@ -50,7 +50,7 @@ def _ticks(layout: RobotLayout, gait: str, batch: int, ticks: int, *, dt: float,
            jitter: float) -> np.ndarray:
     """Per-tick wall time [µs] of Locomotion.step (walking, attitude given)."""
     loco = Locomotion(layout, gaits_for(layout), batch=batch, gait=gait)
-    command, attitude = Command(gait), Attitude(0.01, -0.02, 0.03)
+    command, attitude = GaitCommand(gait), Attitude(0.01, -0.02, 0.03)
     rng = np.random.default_rng(0)
     dts = dt + (rng.normal(0.0, jitter, ticks) if jitter else np.zeros(ticks))
     for _ in range(2000):  # settle the gait, warm the propagator cache

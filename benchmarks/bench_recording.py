@@ -63,7 +63,7 @@ def _ticks(layout: RecordLayout, gait: str, n: int, rate: float) -> list[dict[st
             "tick": k, "t": t, "dt": 1 / rate, "lateness_us": 60.0 + 20 * math.sin(k),
             "mode": "walk", "gait": gait, "target": target, "measured": target - 1e-3,
             "phase": phase, "amplitude": np.ones(legs), "offset": np.zeros(legs),
-            "feed": 0.01 * np.sin(phase), "support": np.cos(phase) > 0,
+            "feed": 0.01 * np.sin(phase), "support": np.cos(phase) > 0, "duty": 0.75,
             "attitude": (0.02 * math.sin(t), 0.01 * math.cos(t), 0.1 * t), "stale": False,
             "command": {"gait": gait, "speed": 0.5, "heading": 0.0},
         })
@@ -146,7 +146,7 @@ def throughput_rows(quick: bool) -> list[tuple[str, float]]:
             frames.append(codec.pack(v["tick"], v["t"], v["dt"], v["lateness_us"], 0,
                                      v["attitude"], v["stale"], v["target"], v["measured"],
                                      v["phase"], v["amplitude"], v["offset"], v["feed"],
-                                     v["support"])[FRAME.size:])
+                                     v["support"], v["duty"])[FRAME.size:])
         state = json_frame(Kind.STATE, {"mode": "walk", "gait": gait,
                                         "command": {"gait": gait, "speed": 0.5}})
         with tempfile.TemporaryDirectory() as tmp:

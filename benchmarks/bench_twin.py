@@ -38,7 +38,7 @@ import numpy as np
 
 from calibration.episode import CONTROL_RATE_HZ, layout_of, run_episodes, twin_of
 from controllers.gaits import gaits_for
-from controllers.locomotion import Command, FeedbackGains, Locomotion
+from controllers.locomotion import FeedbackGains, GaitCommand, Locomotion
 from sim_stub.twin.batch import TwinBatch
 from sim_stub.twin.model import TIMESTEP
 from sim_stub.twin.plant import TwinPlant
@@ -58,7 +58,7 @@ def _plant_row(robot: Robot, seconds: float) -> tuple[np.ndarray, float]:
     plant = TwinPlant(twin_of(robot, layout))
     loco = Locomotion(layout, gaits_for(layout), gait=GAIT[robot])
     dt = 1.0 / PLANT_RATE_HZ
-    command = Command(GAIT[robot])
+    command = GaitCommand(GAIT[robot])
     n = round(seconds * PLANT_RATE_HZ)
     targets = [loco.step(dt, command, None).position[0] for _ in range(n)]
     times = np.empty(n)
@@ -80,7 +80,7 @@ def _lockstep(robot: Robot, batch: int, seconds: float,
     sims.reset(loco.stand_pose())
     rate = CONTROL_RATE_HZ[robot]
     dt, substeps = 1.0 / rate, round(1.0 / rate / TIMESTEP)
-    command = Command(GAIT[robot])
+    command = GaitCommand(GAIT[robot])
     n = round(seconds * rate)
     times = np.empty(n)
     wall0, cpu0 = time.perf_counter(), time.process_time()

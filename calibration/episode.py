@@ -31,7 +31,7 @@ import numpy.typing as npt
 
 from controllers.gaits import GaitPreset, gaits_for
 from controllers.layout import RobotLayout, hexapod_layout, quadruped_layout
-from controllers.locomotion import Command, FeedbackGains, Locomotion
+from controllers.locomotion import FeedbackGains, GaitCommand, Locomotion
 from controllers.matsuoka import Matsuoka
 from sim_stub.geometry import LegJoints, build_legs
 from sim_stub.twin.batch import TwinBatch
@@ -134,7 +134,7 @@ def run_episodes(robot: Robot, gait: str, gains: FeedbackGains | None, batch: in
         Matsuoka(layout, gaits, batch, gait=gait) if controller == "matsuoka"
         else Locomotion(layout, gaits, batch=batch, gains=gains, gait=gait))
     sims = TwinBatch(twin_of(robot, layout, terrain, seed), batch)
-    command = Command(gait)
+    command = GaitCommand(gait)
     dt = 1.0 / rate
     substeps = round(dt / TIMESTEP)
     sims.reset(loco.stand_pose())

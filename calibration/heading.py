@@ -30,7 +30,7 @@ import numpy.typing as npt
 from calibration.episode import CONTROL_RATE_HZ, Robot, layout_of, twin_of
 from controllers.feedback import FeedbackGains, wrap_angle
 from controllers.gaits import gaits_for
-from controllers.locomotion import Command, Locomotion
+from controllers.locomotion import GaitCommand, Locomotion
 from sim_stub.twin.batch import TwinBatch
 from sim_stub.twin.model import TIMESTEP
 
@@ -97,7 +97,7 @@ def simulate_heading(robot: Robot, gait: str, gains: FeedbackGains | None, *,
     dt = 1.0 / rate
     substeps = round(dt / TIMESTEP)
     sims.reset(loco.stand_pose())
-    before, turned = Command(gait), Command(gait, heading=heading)
+    before, turned = GaitCommand(gait), GaitCommand(gait, heading=heading)
     yaw, x, y = (np.empty((batch, ticks)) for _ in range(3))
     switch = round(command_at * rate)
     for k in range(ticks):

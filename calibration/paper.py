@@ -30,7 +30,7 @@ from calibration.episode import CONTROL_RATE_HZ, Robot, layout_of, shipped_gaits
 from calibration.fitness import fitness
 from controllers.feedback import FeedbackGains
 from controllers.layout import RobotLayout
-from controllers.locomotion import Command, Locomotion
+from controllers.locomotion import GaitCommand, Locomotion
 from controllers.matsuoka import Matsuoka
 from sim_stub.terrain import SlopeDevice
 from sim_stub.twin.batch import TwinBatch
@@ -136,7 +136,7 @@ def simulate(robot: Robot, schedule: Sequence[tuple[str, float]], *,
     names: list[str] = []
     k = 0
     for (gait, _), n in zip(schedule, ticks, strict=True):
-        command = Command(gait)
+        command = GaitCommand(gait)
         for _ in range(n):
             out = ctrl.step(dt, command, sims.attitude if feedback else None)
             sims.step(substeps, out.position, out.velocity)
@@ -221,9 +221,9 @@ def periodic_from(signal: FloatArray, times: FloatArray, period: float, *, start
 
 
 @dataclass(frozen=True)
-class Attitude:
-    """One row's attitude ranges [rad] from ``settle`` seconds until the end or its fall,
-    yaw and sideways drift at the same moment, its speed and its score."""
+class WalkOutcome:
+    """How one row of a run walked: its attitude ranges [rad] from ``settle`` seconds until
+    the end or its fall, yaw and sideways drift at the same moment, its speed and its score."""
 
     pitch: tuple[float, float]
     roll: tuple[float, float]
@@ -239,12 +239,12 @@ class Attitude:
         return not np.isnan(self.fell_at)
 
 
-def attitude_of(run: Run, row: int, settle: float) -> Attitude:
+def outcome_of(run: Run, row: int, settle: float) -> WalkOutcome:
     fell_at = run.fell_at(row)
     keep = (run.times >= settle) & ~(run.times >= fell_at)
     last = int(np.where(keep)[0][-1]) if keep.any() else -1
     score = float(fitness(_RowView(run, row))[0])
-    return Attitude(
+    return WalkOutcome(
         (float(run.pitch[row, keep].min()), float(run.pitch[row, keep].max())),
         (float(run.roll[row, keep].min()), float(run.roll[row, keep].max())),
         float(run.yaw[row, last]), float(run.yaw[row, keep].mean()), float(run.y[row, last]),
@@ -384,7 +384,7 @@ CONTROLLERS = ("Matsuoka-CPG", "GD-CPG", "RG-CPG")
 
 
 def comparison_runs(seconds: float, settle: float) -> dict[str, tuple[list[Run],
-                                                                      dict[str, Attitude]]]:
+                                                                      dict[str, WalkOutcome]]]:
     """Walk and gallop under the three controllers (§5.4): Matsuoka and GD-CPG on the
     Table VI presets without feedback, RG-CPG on Table VII's with its gains."""
     out = {}
@@ -394,6 +394,6 @@ def comparison_runs(seconds: float, settle: float) -> dict[str, tuple[list[Run],
         gd = simulate("quadruped", [(f"{gait}-gd", seconds)], feedback=False)
         rg = simulate("quadruped", [(f"{gait}-rg", seconds)])
         runs = [matsuoka, gd, rg]
-        out[gait] = (runs, {name: attitude_of(r, 0, settle)
+        out[gait] = (runs, {name: outcome_of(r, 0, settle)
                             for name, r in zip(CONTROLLERS, runs, strict=True)})
     return out

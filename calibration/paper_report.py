@@ -17,7 +17,7 @@ from pathlib import Path
 from matplotlib.figure import Figure
 
 from calibration import paper, paper_figures
-from calibration.paper import CONTROLLERS, PAPER_FOOTFALLS, SIX_GAITS, Attitude
+from calibration.paper import CONTROLLERS, PAPER_FOOTFALLS, SIX_GAITS, WalkOutcome
 
 
 @dataclass(frozen=True)
@@ -174,7 +174,7 @@ def _comparison(d: Durations, out: Path, notes: list[str]) -> tuple[str, list[st
     return table, figures
 
 
-def _compare_notes(gait: str, att: dict[str, Attitude]) -> list[str]:
+def _compare_notes(gait: str, att: dict[str, WalkOutcome]) -> list[str]:
     m, gd, rg = (att[c] for c in CONTROLLERS)
     notes = []
     for label, a in att.items():

@@ -28,7 +28,7 @@ import numpy.typing as npt
 
 from calibration.episode import CONTROL_RATE_HZ, layout_of, twin_of
 from controllers.gaits import gaits_for
-from controllers.locomotion import Command, Locomotion
+from controllers.locomotion import GaitCommand, Locomotion
 from sim_stub.twin.batch import TwinBatch
 from sim_stub.twin.model import TIMESTEP
 
@@ -100,7 +100,7 @@ def push_gait(gait: str, trial: PushTrial, seed: int = SEED) -> GaitPushes:
     rate = CONTROL_RATE_HZ["quadruped"]
     dt, substeps = 1.0 / rate, round(1.0 / rate / TIMESTEP)
     push_tick, ticks = round(trial.warmup * rate), round((trial.warmup + trial.observe) * rate)
-    command = Command(gait)
+    command = GaitCommand(gait)
     sims.reset(loco.stand_pose())
     fell_tick = np.full(rows, -1)
     at_push = np.zeros((rows, 3))

@@ -41,8 +41,14 @@ from controllers.layout import RobotLayout
 
 FloatArray = npt.NDArray[np.float64]
 
-__all__ = ["Attitude", "Command", "FeedbackGains", "JointTargets", "Locomotion",
-           "LocomotionState"]
+__all__ = [
+    "Attitude",
+    "FeedbackGains",
+    "GaitCommand",
+    "JointTargets",
+    "Locomotion",
+    "LocomotionState",
+]
 
 MAX_SPEED_SCALE = 3.0
 MAX_AMPLITUDE_SCALE = 2.0
@@ -50,7 +56,7 @@ _STOPPED = 1e-4  # amplitude (CPG units) below which a stopped robot counts as s
 
 
 @dataclass(frozen=True)
-class Command:
+class GaitCommand:
     """What the operator wants (validated on construction).
 
     ``gait`` names a preset; ``speed`` scales its frequency (0, 3]; ``amplitude`` scales
@@ -67,20 +73,20 @@ class Command:
 
     def __post_init__(self) -> None:
         if not isinstance(self.gait, str) or not self.gait:
-            raise ValueError(f"Command: gait must be a non-empty string, got {self.gait!r}")
+            raise ValueError(f"GaitCommand: gait must be a non-empty string, got {self.gait!r}")
         for name in ("speed", "amplitude", "heading"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float) \
                     or not math.isfinite(value):
-                raise ValueError(f"Command: {name} must be a finite number, got {value!r}")
+                raise ValueError(f"GaitCommand: {name} must be a finite number, got {value!r}")
         if not 0.0 < self.speed <= MAX_SPEED_SCALE:
-            raise ValueError(f"Command: speed must be in (0, {MAX_SPEED_SCALE}], "
+            raise ValueError(f"GaitCommand: speed must be in (0, {MAX_SPEED_SCALE}], "
                              f"got {self.speed}")
         if not 0.0 <= self.amplitude <= MAX_AMPLITUDE_SCALE:
-            raise ValueError(f"Command: amplitude must be in [0, {MAX_AMPLITUDE_SCALE}], "
+            raise ValueError(f"GaitCommand: amplitude must be in [0, {MAX_AMPLITUDE_SCALE}], "
                              f"got {self.amplitude}")
         if not isinstance(self.walking, bool):
-            raise ValueError(f"Command: walking must be a bool, got {self.walking!r}")
+            raise ValueError(f"GaitCommand: walking must be a bool, got {self.walking!r}")
 
 
 class JointTargets(NamedTuple):
@@ -96,7 +102,7 @@ class LocomotionState:
     """An immutable snapshot of a :class:`Locomotion` (see :meth:`Locomotion.restore`)."""
 
     cpg: CPGState
-    command: Command | None
+    command: GaitCommand | None
     gait: str
     attitude: FloatArray  # pitch, roll, yaw error in force, (batch, 3)
     feed: FloatArray
@@ -138,7 +144,7 @@ class Locomotion:
                           pattern_rate=first.pattern_rate / first.step_length,
                           amplitude_channels=3)
         self._preset = first
-        self._command: Command | None = None
+        self._command: GaitCommand | None = None
         self._walking = False
         self._set_targets(first, speed=1.0, amplitude=0.0)
         self._cpg.reset(phase=-self._lags(first), amplitude=0.0, offset=first.offset)
@@ -195,7 +201,7 @@ class Locomotion:
         self._cpg.set_targets(preset.omega * per_s * speed, amps[:, None], preset.offset,
                               self._lags(preset), preset.duty)
 
-    def _apply(self, command: Command) -> None:
+    def _apply(self, command: GaitCommand) -> None:
         """Make ``command`` the one in force; new targets only if it changes them."""
         self.check_gait(command.gait)
         preset = self._gaits[command.gait]
@@ -211,7 +217,7 @@ class Locomotion:
         self._command = command
 
     # ------------------------------------------------------------------ the tick
-    def step(self, dt: float, command: Command,
+    def step(self, dt: float, command: GaitCommand,
              attitude: Attitude | FloatArray | None) -> JointTargets:
         """Advance by ``dt`` [s] under ``command``; ``attitude`` None turns feedback off.
 
@@ -224,8 +230,8 @@ class Locomotion:
             else self._attitude_rows(attitude)
         last = self._command
         if command is not last:
-            if not isinstance(command, Command):
-                raise ValueError(f"command must be a Command, got {type(command).__name__}")
+            if not isinstance(command, GaitCommand):
+                raise ValueError(f"command must be a GaitCommand, got {type(command).__name__}")
             self._apply(command)
         cpg = self._cpg
         cpg.step(dt)

@@ -58,7 +58,7 @@ from controllers.exact import critically_damped
 from controllers.feedback import Attitude
 from controllers.gaits import GaitPreset
 from controllers.layout import RobotLayout
-from controllers.locomotion import Command, JointTargets
+from controllers.locomotion import GaitCommand, JointTargets
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -101,7 +101,7 @@ class Matsuoka:
             first = self._gaits[gait]
         self.check_gait(first.name)
         self._preset = first
-        self._command: Command | None = None
+        self._command: GaitCommand | None = None
         self._walking = False
         # Joint gather: q_j = neutral_j + dir_j·scale_j·signal[role_j, leg_j] (hips: neutral).
         self._neutral = layout.joint_array("neutral")
@@ -154,7 +154,7 @@ class Matsuoka:
         self._off_target = preset.offset
         self._rate = preset.a / preset.step_length
 
-    def _apply(self, command: Command) -> None:
+    def _apply(self, command: GaitCommand) -> None:
         self.check_gait(command.gait)
         preset = self._gaits[command.gait]
         last = self._command
@@ -204,7 +204,7 @@ class Matsuoka:
                                      m10 * err_c + m11 * self._off_rate)
 
     # ------------------------------------------------------------------ the tick
-    def step(self, dt: float, command: Command,
+    def step(self, dt: float, command: GaitCommand,
              attitude: Attitude | FloatArray | None) -> JointTargets:
         """Advance by ``dt`` [s] under ``command``; ``attitude`` (one :class:`Attitude` or
         a (batch, 3) array, as :meth:`Locomotion.step <controllers.locomotion.Locomotion.
@@ -212,8 +212,8 @@ class Matsuoka:
         if not (isinstance(dt, int | float) and math.isfinite(dt) and dt >= 0.0):
             raise ValueError(f"dt must be a finite number ≥ 0 [s], got {dt!r}")
         if command is not self._command:
-            if not isinstance(command, Command):
-                raise ValueError(f"command must be a Command, got {type(command).__name__}")
+            if not isinstance(command, GaitCommand):
+                raise ValueError(f"command must be a GaitCommand, got {type(command).__name__}")
             self._apply(command)
         if dt > 0.0:
             self._integrate(dt)

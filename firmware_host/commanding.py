@@ -8,8 +8,9 @@ it with a reason and changes nothing.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
+from controllers.locomotion import GaitCommand
 from firmware_host.modes import Event, Mode, ModeError, next_mode
 
 MODE_VERBS: dict[str, Event] = {
@@ -23,49 +24,37 @@ MODE_VERBS: dict[str, Event] = {
 SETTING_VERBS = ("gait", "speed", "amplitude", "heading")
 
 
-@dataclass(frozen=True)
-class Intent:
-    """What the operator asks for; the controller command is derived from it each tick."""
-
-    gait: str
-    speed: float = 1.0  # frequency scale
-    amplitude: float = 1.0  # amplitude scale
-    heading: float = 0.0  # reference heading [rad]
-
-    def as_dict(self) -> dict[str, object]:
-        return {
-            "gait": self.gait,
-            "speed": self.speed,
-            "amplitude": self.amplitude,
-            "heading": self.heading,
-        }
-
-
 class CommandRefusedError(ValueError):
     """The command is valid but not now; the message says why and what would work."""
 
 
 def apply_command(
-    mode: Mode, intent: Intent, verb: str, args: Mapping[str, object]
-) -> tuple[Mode, Intent]:
-    """Return the mode and intent after ``verb``; raise :class:`CommandRefusedError` otherwise.
+    mode: Mode, command: GaitCommand, verb: str, args: Mapping[str, object]
+) -> tuple[Mode, GaitCommand]:
+    """Return the mode and the operator's command after ``verb``: ``command`` itself when no
+    setting changed, else a new one (validated: ValueError if the controller would refuse
+    it). Raise :class:`CommandRefusedError` if ``verb`` is not allowed now.
 
     Settings (gait, speed, amplitude, heading) may change in any mode but ``estop``; a
     ``walk`` may carry settings too, applied only if the walk itself is allowed.
     """
     if verb in ("status", "renew"):  # renew: the link extends the walking lease on ACK
-        return mode, intent
+        return mode, command
     if mode is Mode.ESTOP and verb not in ("clear", "estop"):
         raise CommandRefusedError(f"'{verb}' is not allowed in mode 'estop'; send 'clear' first")
-    settings = {k: v for k, v in args.items() if k in SETTING_VERBS}
-    new_intent = replace(intent, **settings) if settings else intent  # type: ignore[arg-type]
     if verb in SETTING_VERBS:
-        return mode, new_intent
+        return mode, _with_settings(command, args)
     try:
         event = MODE_VERBS[verb]
     except KeyError:
         raise CommandRefusedError(f"unknown verb {verb!r}") from None
     try:
-        return next_mode(mode, event), new_intent
+        mode = next_mode(mode, event)
     except ModeError as err:
         raise CommandRefusedError(str(err)) from None
+    return mode, _with_settings(command, args)
+
+
+def _with_settings(command: GaitCommand, args: Mapping[str, object]) -> GaitCommand:
+    settings = {k: v for k, v in args.items() if k in SETTING_VERBS}
+    return replace(command, **settings) if settings else command  # type: ignore[arg-type]

@@ -11,17 +11,19 @@ amplitude, offset, feed) are compared as they are. The first difference is repor
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from controllers.locomotion import Attitude, Command
+from controllers.locomotion import Attitude, GaitCommand
 from firmware_host.app import build_locomotion
 from firmware_host.description.load import parse_description
 from firmware_host.recording.reader import Recording, RecordingError
 from firmware_host.safety import SafetyStage
+from firmware_host.telemetry import TICK_STREAMS, Payload, status_payload
+from firmware_host.tick_record import LegStates, TickRecord
 
 
 @dataclass(frozen=True)
@@ -70,20 +72,18 @@ def verify(recording: Recording) -> VerifyResult:
     joint_names = recording.layout.joint_names
     leg_names = recording.layout.leg_names
     replayed = 0
-    for k in range(len(ticks.tick)):
-        command = _command(ticks.command[k])
-        if command is None:
+    for k, record in enumerate(records(recording)):
+        if not record.stepped:
             continue
-        attitude = Attitude(*ticks.attitude[k]) if ticks.has_attitude[k] else None
-        out = locomotion.step(float(ticks.dt[k]), command, attitude)
+        out = locomotion.step(record.dt, record.command, record.attitude)
         if k == 0:
             raise RecordingError("the controller ran on the first tick: no previous target")
         safety.reset(ticks.target[k - 1])
-        safe = safety.apply(out.position[0], out.velocity[0], float(ticks.dt[k])).position
+        safe = safety.apply(out.position[0], out.velocity[0], record.dt).position
         replayed += 1
-        checks = [("joint", joint_names, "target", ticks.target[k], safe)]
+        checks = [("joint", joint_names, "target", record.target, safe)]
         checks += [
-            ("leg", leg_names, field, getattr(ticks, field)[k], getattr(locomotion, field)[0])
+            ("leg", leg_names, field, getattr(record.legs, field), getattr(locomotion, field)[0])
             for field in ("phase", "amplitude", "offset", "feed")
         ]
         for kind, names, field, recorded, again in checks:
@@ -94,7 +94,7 @@ def verify(recording: Recording) -> VerifyResult:
                     len(ticks.tick),
                     replayed,
                     Mismatch(
-                        int(ticks.tick[k]),
+                        record.tick,
                         f"{kind} {names[i]} {field}",
                         float(recorded[i]),
                         float(again[i]),
@@ -103,70 +103,78 @@ def verify(recording: Recording) -> VerifyResult:
     return VerifyResult(len(ticks.tick), replayed, None)
 
 
-def _command(recorded: Mapping[str, Any]) -> Command | None:
-    if not recorded.get("stepped"):
-        return None
-    return Command(
-        gait=str(recorded["gait"]),
-        speed=float(recorded["speed"]),
-        amplitude=float(recorded["amplitude"]),
-        heading=float(recorded["heading"]),
-        walking=bool(recorded["walking"]),
-    )
+def records(recording: Recording) -> Iterator[TickRecord]:
+    """The :class:`TickRecord` of every recorded tick, as the loop built it: the same
+    fields, so the same payloads (:mod:`firmware_host.telemetry`). Two things are not in
+    ``/tick`` and come from elsewhere: the active faults from the ``/status`` in force at
+    the tick, and the pose not at all (``/tf`` keeps it at 50 Hz): it is None."""
+    ticks, statuses = recording.ticks, recording.statuses
+    commands: dict[tuple[Any, ...], GaitCommand] = {}
+    faults: tuple[Mapping[str, object], ...] = ()
+    next_status = 0
+    for k in range(len(ticks.tick)):
+        t = float(ticks.t[k])
+        while next_status < len(statuses) and statuses[next_status].t <= t:
+            faults = tuple(statuses[next_status].status.get("faults", ()))
+            next_status += 1
+        recorded = ticks.command[k]
+        key = tuple(recorded.get(f) for f in ("gait", "speed", "amplitude", "heading", "walking"))
+        command = commands.get(key)
+        if command is None:
+            command = commands[key] = GaitCommand(
+                gait=str(recorded["gait"]),
+                speed=float(recorded["speed"]),
+                amplitude=float(recorded["amplitude"]),
+                heading=float(recorded["heading"]),
+                walking=bool(recorded["walking"]),
+            )
+        yield TickRecord(
+            layout=recording.layout,
+            tick=int(ticks.tick[k]),
+            t=t,
+            dt=float(ticks.dt[k]),
+            lateness_us=float(ticks.lateness_us[k]),
+            mode=ticks.mode[k],
+            command=command,
+            stepped=bool(recorded.get("stepped")),
+            attitude=Attitude(*ticks.attitude[k].tolist()) if ticks.has_attitude[k] else None,
+            target=ticks.target[k],
+            measured=ticks.measured[k],
+            legs=LegStates(
+                ticks.gait[k],
+                ticks.phase[k],
+                ticks.amplitude[k],
+                ticks.offset[k],
+                ticks.feed[k],
+                ticks.support[k],
+                float(ticks.duty[k]),
+            ),
+            pose=None,
+            faults=faults,
+        )
 
 
 def publish(
     recording: Recording,
-    put: Callable[[str, Mapping[str, Any]], None],
+    put: Callable[[str, Payload], None],
     speed: float = 1.0,
     sleep: Callable[[float], None] = time.sleep,
 ) -> int:
-    """Send the recorded telemetry through ``put(stream, payload)`` with the original timing
-    (``speed`` × faster); returns the number of ticks sent."""
+    """Send the recorded telemetry and status through ``put(stream, payload)`` with the
+    original timing (``speed`` × faster); returns the number of ticks sent. The payloads
+    are the live ones (:mod:`firmware_host.telemetry`), built from the rebuilt records."""
     if not speed > 0:
         raise ValueError(f"--speed must be positive, got {speed!r}")
-    ticks = recording.ticks
     start = time.monotonic()
-    for k in range(len(ticks.tick)):
-        due = start + float(ticks.t[k] - ticks.t[0]) / speed
-        wait = due - time.monotonic()
+    sent = 0
+    first: float | None = None
+    for record in records(recording):
+        first = record.t if first is None else first
+        wait = start + (record.t - first) / speed - time.monotonic()
         if wait > 0:
             sleep(wait)
-        tick = int(ticks.tick[k])
-        put(
-            "joints",
-            {
-                "tick": tick,
-                "name": list(recording.layout.joint_names),
-                "target": ticks.target[k].tolist(),
-                "measured": [None if np.isnan(v) else float(v) for v in ticks.measured[k]],
-            },
-        )
-        put(
-            "cpg",
-            {
-                "tick": tick,
-                "gait": ticks.gait[k],
-                "leg": list(recording.layout.leg_names),
-                **{
-                    f: getattr(ticks, f)[k].tolist()
-                    for f in ("phase", "amplitude", "offset", "feed", "support")
-                },
-            },
-        )
-        imu: dict[str, Any] = {"tick": tick, "stale": bool(ticks.stale[k])}
-        if ticks.has_attitude[k]:
-            imu.update(zip(("roll", "pitch", "yaw"), ticks.attitude[k].tolist(), strict=True))
-        put("imu", imu)
-        put(
-            "status",
-            {
-                "mode": ticks.mode[k],
-                **{
-                    key: value
-                    for key, value in ticks.command[k].items()
-                    if key in ("gait", "speed", "amplitude", "heading")
-                },
-            },
-        )
-    return len(ticks.tick)
+        for stream, payload in TICK_STREAMS.items():
+            put(stream, payload(record))
+        put("status", status_payload(record.mode, record.command, record.faults))
+        sent += 1
+    return sent

@@ -9,22 +9,25 @@ from __future__ import annotations
 import signal
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from types import FrameType
 
 import numpy as np
 
-from controllers.locomotion import Attitude, Command, Locomotion
+from controllers.locomotion import Attitude, GaitCommand, Locomotion
 from firmware_host.clock import DeadlineClock, LoopSnapshot, LoopStats, TickTiming
-from firmware_host.commanding import CommandRefusedError, Intent, apply_command
+from firmware_host.commanding import CommandRefusedError, apply_command
 from firmware_host.description.model import RobotDescription
 from firmware_host.hardware import DeviceFault, Hardware
 from firmware_host.hostload import HostLoad, describe, host_too_busy
 from firmware_host.modes import DRIVEN_MODES, Event, Mode, next_mode
 from firmware_host.ramp import PoseRamp
+from firmware_host.recording.records import RecordLayout
 from firmware_host.safety import SafetyStage
 from firmware_host.sdnotify import Notifier, Watchdog
 from firmware_host.service_io import ServiceLinks
+from firmware_host.telemetry import Payload, status_payload
+from firmware_host.tick_record import LegStates, TickRecord
 
 # Shutdown (SIGTERM/SIGINT) walks the robot down: stop, stand, rest, unload; from an e-stop
 # in which every joint still answers and is held, it crouches to the rest pose first. If
@@ -76,12 +79,17 @@ class Service:
         self.stand_pose = np.asarray(locomotion.stand_pose(), dtype=float)
         self.rest_pose = np.array([j.rest for j in description.joints])
         self.safety = SafetyStage(lower, upper, speed, initial=self.stand_pose)
-        self.joint_names = [j.name for j in description.joints]
-        self.leg_names = [leg.name for leg in description.legs]
-        self.tick_command: Command | None = None  # what the controller ran on this tick
-        self.tick_attitude: Attitude | None = None  # the attitude it was given
+        self.layout = RecordLayout(
+            description.robot_id,
+            tuple(j.name for j in description.joints),
+            tuple(leg.name for leg in description.legs),
+        )
         self.mode = Mode.INIT
-        self.intent = Intent(gait=description.default_gait)
+        # The operator's command in force, and the same standing: built when a command
+        # changes them, never per tick (the controller applies a command it has not seen).
+        self.command_in_force = GaitCommand(description.default_gait)
+        self._standing = replace(self.command_in_force, walking=False)
+        self._ran: GaitCommand | None = None  # what the controller ran on this tick
         self.tick = 0
         self.t = 0.0
         self.summary = RunSummary()
@@ -171,13 +179,49 @@ class Service:
         target, velocity = self._control(dt)  # 3. control
         safe, velocity = self.safety.apply(target, velocity, dt)  # 4. safety
         self._write(safe, velocity, now)  # 5. write
-        self.links.publish(self, timing, safe)  # 6. publish, record
+        if self.links.wants_records:  # 6. publish, record
+            self.links.publish(self._record(timing, safe), now, self.stats, self.clock.overruns)
         self._watchdog.tick(now)  # 7. notify
         self.tick += 1
 
+    def _record(self, timing: TickTiming, safe: np.ndarray) -> TickRecord:
+        """What this tick did, for the links and the recorder (docs/design.md §2 step 6)."""
+        loco, hardware = self.locomotion, self.hardware
+        pose = hardware.pose()
+        return TickRecord(
+            layout=self.layout,
+            tick=self.tick,
+            t=self.t,
+            dt=timing.dt_s,
+            lateness_us=timing.lateness_ns / 1e3,
+            mode=self.mode.value,
+            command=self._ran or self._standing,
+            stepped=self._ran is not None,
+            attitude=hardware.attitude(),
+            target=safe,
+            measured=hardware.positions,
+            legs=LegStates(
+                loco.gait,
+                loco.phase[0],
+                loco.amplitude[0],
+                loco.offset[0],
+                loco.feed[0],
+                loco.support[0],
+                loco.duty,
+            ),
+            pose=None
+            if pose is None
+            else (pose.x, pose.y, pose.z, pose.roll, pose.pitch, pose.yaw),
+            faults=self._active_faults(),
+        )
+
+    def _tick_command(self) -> GaitCommand:
+        """The command the controller runs on in the current mode (walking only in walk)."""
+        return self.command_in_force if self.mode is Mode.WALK else self._standing
+
     def _control(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Joint targets and velocity feed-forward for this tick, by mode."""
-        self.tick_command = self.tick_attitude = None
+        self._ran = None
         zero = np.zeros_like(self.stand_pose)
         if self.mode is Mode.INIT:
             if self.hardware.fresh_since(self._init_since):
@@ -196,16 +240,12 @@ class Service:
                 self._transition(Event.RAMP_DONE)
             return pose, zero
         if self.mode in (Mode.STAND, Mode.WALK, Mode.STOPPING):
-            self.tick_command = self._controller_command(self.mode is Mode.WALK)
-            self.tick_attitude = self.attitude()
-            out = self.locomotion.step(dt, self.tick_command, self.tick_attitude)
+            self._ran = self._tick_command()
+            out = self.locomotion.step(dt, self._ran, self.attitude())
             if self.mode is Mode.STOPPING and self.locomotion.is_stopped:
                 self._transition(Event.STOPPED)
             return out.position[0], out.velocity[0]
         return self.safety.last, zero
-
-    def _controller_command(self, walking: bool) -> Command:
-        return _controller_command(self.intent, walking)
 
     def attitude(self) -> Attitude | None:
         reading = self.hardware.attitude()
@@ -217,7 +257,7 @@ class Service:
             else:
                 self._imu_fault = None
                 self._log("info", "imu: attitude back; feedback on")
-            self.links.status_changed(self)
+            self._status_changed()
         return reading
 
     def _arm(self) -> None:
@@ -258,23 +298,31 @@ class Service:
         try:
             if verb == "gait" or "gait" in args:
                 self.locomotion.check_gait(str(args["gait"]))
-            mode, intent = apply_command(self.mode, self.intent, verb, args)
-            _controller_command(intent, walking=True)  # the controller's own range checks
+            mode, command = apply_command(self.mode, self.command_in_force, verb, args)
         except (CommandRefusedError, ValueError) as err:
             self.links.record_command(self.t, verb, args, ok=False, reply=str(err))
             return False, self.tick, str(err)
-        self.intent = intent
+        if command is not self.command_in_force:
+            self.command_in_force = command
+            self._standing = replace(command, walking=False)
         if mode is not self.mode:
             self._enter(mode)
         state = self.state()
         self.links.record_command(self.t, verb, args, ok=True, reply=state)
         return True, self.tick, state
 
-    def state(self) -> dict[str, object]:
+    def state(self) -> Payload:
         """Mode, the command in force and the active faults: each ``{"joint", "reason",
         "since"}`` (wall-clock s), kept from an estop until ``clear``; the IMU's while stale."""
-        faults = self._faults if self._imu_fault is None else [*self._faults, self._imu_fault]
-        return {"mode": self.mode.value, **self.intent.as_dict(), "faults": faults}
+        return status_payload(self.mode.value, self.command_in_force, self._active_faults())
+
+    def _active_faults(self) -> tuple[dict[str, object], ...]:
+        if self._imu_fault is None:
+            return tuple(self._faults)
+        return (*self._faults, self._imu_fault)
+
+    def _status_changed(self) -> None:
+        self.links.status_changed(self.state(), self.t, self.now)
 
     def _transition(self, event: Event) -> None:
         self._enter(next_mode(self.mode, event))
@@ -300,7 +348,7 @@ class Service:
             self.hardware.unload()
             self._armed = False
         self.notifier.status(f"mode {mode.value}")
-        self.links.status_changed(self)
+        self._status_changed()
         self._log("info", f"mode {previous.value} -> {mode.value}")
 
     def _shutdown_step(self) -> None:
@@ -385,17 +433,6 @@ class Service:
 def _fault_entry(fault: DeviceFault, since: float) -> dict[str, object]:
     """A fault as the status carries it; ``since`` in wall-clock seconds."""
     return {"joint": fault.joint, "reason": fault.reason, "since": since}
-
-
-def _controller_command(intent: Intent, walking: bool) -> Command:
-    """The controller's command for ``intent``; ValueError if the controller refuses it."""
-    return Command(
-        gait=intent.gait,
-        speed=intent.speed,
-        amplitude=intent.amplitude,
-        heading=intent.heading,
-        walking=walking,
-    )
 
 
 def walk_when_standing(gait: str | None = None) -> Callable[[Service], None]:

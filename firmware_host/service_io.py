@@ -11,17 +11,20 @@ from __future__ import annotations
 import math
 import sys
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass
+from typing import Any
 
-import numpy as np
-
-from firmware_host.clock import TickTiming
+from firmware_host.clock import LoopStats
 from firmware_host.link.robot import QUERIES_PER_POLL, RobotLink
 from firmware_host.recording.recorder import Recorder
-
-if TYPE_CHECKING:
-    from firmware_host.service import Service
+from firmware_host.telemetry import (
+    TICK_STREAMS,
+    Payload,
+    loop_payload,
+    recorded_command,
+    status_payload,
+)
+from firmware_host.tick_record import TickRecord
 
 # The most commands the loop applies in one tick; more wait in the link's queue.
 COMMANDS_PER_TICK = 8
@@ -55,6 +58,10 @@ class ServiceLinks:
         self.recorder = recorder
         self._echo_log = echo_log
         self.log_lines: list[tuple[float, str, str]] = []
+        # The /tick "command" mapping, rebuilt only when the command in force changes.
+        self._recorded: object = None
+        self._recorded_stepped = False
+        self._recorded_fields: Payload = {}
 
     # ------------------------------------------------------------------ step 2
     def poll_commands(self) -> list[PendingCommand]:
@@ -69,92 +76,54 @@ class ServiceLinks:
         return self.link is not None and self.link.lease_expired(now)
 
     # ------------------------------------------------------------------ step 6
-    def publish(self, service: Service, timing: TickTiming, safe: np.ndarray) -> None:
-        now = timing.wake_ns / 1e9
-        loco = service.locomotion
-        attitude = service.tick_attitude
-        measured = service.hardware.positions
-        reading = service.hardware.attitude()
-        if self.link is not None:
-            link = self.link
-            if link.due("joints", now):
-                link.publish(
-                    "joints",
-                    {
-                        "tick": service.tick,
-                        "name": service.joint_names,
-                        "target": safe.tolist(),
-                        "measured": _nullable(measured),
-                    },
-                    now,
-                )
-            if link.due("imu", now):
-                link.publish(
-                    "imu",
-                    {
-                        "tick": service.tick,
-                        "stale": reading is None,
-                        **({} if reading is None else asdict(reading)),
-                    },
-                    now,
-                )
-            if link.due("cpg", now):
-                link.publish(
-                    "cpg",
-                    {
-                        "tick": service.tick,
-                        "gait": loco.gait,
-                        "leg": service.leg_names,
-                        "phase": loco.phase[0].tolist(),
-                        "amplitude": loco.amplitude[0].tolist(),
-                        "offset": loco.offset[0].tolist(),
-                        "feed": loco.feed[0].tolist(),
-                        "support": loco.support[0].tolist(),
-                        "duty": loco.duty,
-                    },
-                    now,
-                )
+    @property
+    def wants_records(self) -> bool:
+        """Whether anything takes tick records (without link and recorder the loop skips
+        building them)."""
+        return self.link is not None or self.recorder is not None
+
+    def publish(
+        self, record: TickRecord, now: float, loop: LoopStats, overruns_total: int
+    ) -> None:
+        """Telemetry streams that are due, the status, and the tick to the recorder.
+        ``now`` [s] monotonic wake time; ``loop`` the loop's statistics (for ``loop``)."""
+        link = self.link
+        if link is not None:
+            for stream, payload in TICK_STREAMS.items():
+                if link.due(stream, now):
+                    link.publish(stream, payload(record), now)
             if link.due("loop", now):
-                link.publish(
-                    "loop",
-                    {
-                        "tick": service.tick,
-                        **asdict(service.stats.snapshot()),
-                        "overruns_total": service.clock.overruns,
-                    },
-                    now,
-                )
-            link.status(service.state(), now)
+                link.publish("loop", loop_payload(record.tick, loop.snapshot(), overruns_total),
+                             now)
+            link.status(status_payload(record.mode, record.command, record.faults), now)
         if self.recorder is not None:
-            stepped = service.tick_command
-            pose = service.hardware.pose()
-            self.recorder.tick(
-                service.tick,
-                service.t,
-                dt=timing.dt_s,
-                lateness_us=timing.lateness_ns / 1e3,
-                mode=service.mode.value,
-                gait=loco.gait,
-                target=safe,
-                measured=measured,
-                phase=loco.phase[0],
-                amplitude=loco.amplitude[0],
-                offset=loco.offset[0],
-                feed=loco.feed[0],
-                support=loco.support[0],
-                attitude=None
-                if attitude is None
-                else (attitude.roll, attitude.pitch, attitude.yaw),
-                stale=reading is None,
-                command={
-                    **service.intent.as_dict(),
-                    "stepped": stepped is not None,
-                    "walking": stepped is not None and stepped.walking,
-                },
-                pose=None
-                if pose is None
-                else (pose.x, pose.y, pose.z, pose.roll, pose.pitch, pose.yaw),
-            )
+            self._record(self.recorder, record)
+
+    def _record(self, recorder: Recorder, record: TickRecord) -> None:
+        if record.command is not self._recorded or record.stepped != self._recorded_stepped:
+            self._recorded, self._recorded_stepped = record.command, record.stepped
+            self._recorded_fields = recorded_command(record)
+        legs, attitude = record.legs, record.attitude
+        recorder.tick(
+            record.tick,
+            record.t,
+            dt=record.dt,
+            lateness_us=record.lateness_us,
+            mode=record.mode,
+            gait=legs.gait,
+            target=record.target,
+            measured=record.measured,
+            phase=legs.phase,
+            amplitude=legs.amplitude,
+            offset=legs.offset,
+            feed=legs.feed,
+            support=legs.support,
+            duty=legs.duty,
+            attitude=None if attitude is None else (attitude.roll, attitude.pitch, attitude.yaw),
+            stale=attitude is None,
+            command=self._recorded_fields,
+            pose=record.pose,
+        )
 
     def record_command(
         self, t: float, verb: str, args: Mapping[str, object], ok: bool, reply: Any
@@ -163,12 +132,13 @@ class ServiceLinks:
             body = {"ok": True, "state": reply} if ok else {"ok": False, "error": reply}
             self.recorder.command(t, verb, args, body)
 
-    def status_changed(self, service: Service) -> None:
-        state = service.state()
+    def status_changed(self, status: Payload, t: float, now: float) -> None:
+        """The status changed within a tick: publish and record it now. ``t`` [s] service
+        time, ``now`` [s] monotonic."""
         if self.link is not None:
-            self.link.status(state, service.now)
+            self.link.status(status, now)
         if self.recorder is not None:
-            self.recorder.status(service.t, state)
+            self.recorder.status(t, status)
 
     def log(self, t: float, level: str, message: str) -> None:
         self.log_lines.append((t, level, message))
@@ -205,6 +175,3 @@ def _answerer(command: Any) -> Callable[[bool, int, Mapping[str, object] | str],
 
     return answer
 
-
-def _nullable(values: np.ndarray) -> list[float | None]:
-    return [None if not np.isfinite(v) else float(v) for v in values]

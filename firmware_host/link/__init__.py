@@ -16,12 +16,11 @@ from firmware_host.link.errors import (
 )
 from firmware_host.link.keys import STREAMS, RobotKeys
 from firmware_host.link.operator import CommandReply, OperatorLink, RobotFeed, RobotView
-from firmware_host.link.robot import Command, LinkCounters, RobotLink
+from firmware_host.link.robot import LinkCounters, LinkQuery, RobotLink
 
 __all__ = [
     "STREAMS",
     "VERBS",
-    "Command",
     "CommandError",
     "CommandReply",
     "CommandSpec",
@@ -32,6 +31,7 @@ __all__ = [
     "LinkError",
     "LinkOpenError",
     "LinkOverrides",
+    "LinkQuery",
     "OperatorConfig",
     "OperatorLink",
     "Range",

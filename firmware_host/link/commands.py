@@ -55,7 +55,7 @@ class CommandSpec:
     """What one robot accepts: its gait presets and the documented argument ranges."""
 
     gaits: tuple[str, ...]
-    # The controller needs a positive frequency (controllers.locomotion.Command).
+    # The controller needs a positive frequency (controllers.locomotion.GaitCommand).
     speed: Range = Range(0.1, 2.0, "× base frequency")
     amplitude: Range = Range(0.0, 1.5, "× nominal amplitude")
     heading: Range = Range(-math.pi, math.pi, "rad")

@@ -63,8 +63,9 @@ class LinkCounters:
     publish_failed: int = 0
 
 
-class Command:
-    """One validated command (``verb``, ``args``) that must get exactly one reply."""
+class LinkQuery:
+    """One operator query that passed validation (``verb``, ``args``) and must get exactly
+    one reply: :meth:`accept` or :meth:`reject`."""
 
     __slots__ = ("_link", "_query", "args", "key", "reply", "verb")
 
@@ -99,7 +100,7 @@ class Command:
         self._link._send_reply(self._query, reply)
 
     def __repr__(self) -> str:
-        return f"Command({self.verb!r}, {self.args!r}, answered={self.answered})"
+        return f"LinkQuery({self.verb!r}, {self.args!r}, answered={self.answered})"
 
 
 class RobotLink:
@@ -121,7 +122,7 @@ class RobotLink:
         self._bucket = TokenBucket(config.command_rate, config.command_burst)
         self._lease = CommandLease()
         self._gates = {s: PeriodGate(config.telemetry_hz.get(s, 0.0)) for s in STREAMS}
-        self._pending: list[Command] = []
+        self._pending: list[LinkQuery] = []
         self._last_status: Mapping[str, Any] | None = None
         self._next_status = 0.0
         self._closed = False
@@ -177,7 +178,7 @@ class RobotLink:
 
     # -- commands (tick stage 2) ----------------------------------------------------
 
-    def poll(self, max_commands: int, max_queries: int = QUERIES_PER_POLL) -> list[Command]:
+    def poll(self, max_commands: int, max_queries: int = QUERIES_PER_POLL) -> list[LinkQuery]:
         """Take up to ``max_commands`` valid commands from the queue without blocking.
 
         Invalid queries are answered here with an error reply and never returned. At most
@@ -186,7 +187,7 @@ class RobotLink:
         """
         self._finish_unanswered()
         now = self._clock()
-        commands: list[Command] = []
+        commands: list[LinkQuery] = []
         for _ in range(max_queries):
             if len(commands) >= max_commands:
                 break
@@ -204,7 +205,7 @@ class RobotLink:
         """``True`` once when a walking lease ran out at ``now`` (s): stop and stand."""
         return self._lease.expired(now)
 
-    def _admit(self, query: zenoh.Query, now: float) -> Command | None:
+    def _admit(self, query: zenoh.Query, now: float) -> LinkQuery | None:
         key = str(query.key_expr)
         verb = self.keys.verb_of(key)
         try:
@@ -230,7 +231,7 @@ class RobotLink:
             self.counters.refused += 1
             self._send_reply(query, {"ok": False, "error": str(err)})
             return None
-        return Command(self, query, verb, args)
+        return LinkQuery(self, query, verb, args)
 
     def _finish_unanswered(self, reason: str | None = None) -> None:
         for command in self._pending:

@@ -10,6 +10,7 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from firmware_host.jsonsafe import nullable
 from firmware_host.recording.records import RecordLayout, TickSample
 
 Message = dict[str, Any]
@@ -39,10 +40,6 @@ def quaternion(roll: float, pitch: float, yaw: float) -> dict[str, float]:
     }
 
 
-def _floats(values: list[float]) -> list[float | None]:
-    return [None if math.isnan(v) else v for v in values]  # NaN: not measured
-
-
 def tick_message(sample: TickSample, layout: RecordLayout, mode: str, gait: str,
                  command: Mapping[str, Any]) -> Message:
     """``/tick`` (``gaitd.Tick``) for one sample and the state in force."""
@@ -56,10 +53,10 @@ def tick_message(sample: TickSample, layout: RecordLayout, mode: str, gait: str,
         "mode": mode,
         "gait": gait,
         "joints": {"name": layout.joint_names, "target": sample.target,
-                   "measured": _floats(sample.measured)},
+                   "measured": nullable(sample.measured)},
         "legs": {"name": layout.leg_names, "phase": sample.phase,
                  "amplitude": sample.amplitude, "offset": sample.offset,
-                 "feed": sample.feed, "support": sample.support},
+                 "feed": sample.feed, "support": sample.support, "duty": sample.duty},
         "attitude": {"roll": roll, "pitch": pitch, "yaw": yaw, "stale": sample.stale},
         "command": command,
     }

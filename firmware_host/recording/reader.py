@@ -39,7 +39,8 @@ class TickTable:
     ``tick`` (N,) int; ``t``, ``dt`` [s], ``lateness_us`` [µs] (N,); ``target``,
     ``measured`` [rad] (N, J), NaN where not measured; ``phase`` [rad], ``amplitude``,
     ``offset``, ``feed`` [rad] (N, L); ``support`` (N, L) bool; ``attitude`` roll, pitch,
-    yaw [rad] (N, 3), NaN where ``has_attitude`` is False; ``stale`` (N,) bool; ``mode``,
+    yaw [rad] (N, 3), NaN where ``has_attitude`` is False; ``stale`` (N,) bool; ``duty``
+    (N,) the duty factor β in force (NaN in files older than the field); ``mode``,
     ``gait`` and ``command`` (the command state in force) per tick.
     """
 
@@ -59,6 +60,7 @@ class TickTable:
     attitude: FloatArray
     has_attitude: BoolArray
     stale: BoolArray
+    duty: FloatArray
     command: tuple[Mapping[str, Any], ...]
 
     def __len__(self) -> int:
@@ -129,7 +131,7 @@ class _TickColumns:
             "lateness_us": ((), float), "target": ((j,), float), "measured": ((j,), float),
             **dict.fromkeys(_LEG_FIELDS[:-1], ((n_legs,), float)),
             "support": ((n_legs,), bool), "attitude": ((3,), float),
-            "has_attitude": ((), bool), "stale": ((), bool),
+            "has_attitude": ((), bool), "stale": ((), bool), "duty": ((), float),
         }
         self.arrays: dict[str, npt.NDArray[Any]] = {
             k: np.empty((size, *shape), dtype) for k, (shape, dtype) in shapes.items()}
@@ -161,6 +163,7 @@ class _TickColumns:
             for name in _LEG_FIELDS:
                 a[name][i] = legs[name]
             a["attitude"][i] = [att["roll"], att["pitch"], att["yaw"]] if present else np.nan
+            a["duty"][i] = legs.get("duty", np.nan)
         except (TypeError, ValueError) as err:
             raise RecordingError(f"tick {msg['tick']}: a value is not a number ({err})") from err
         a["has_attitude"][i] = present
@@ -179,7 +182,8 @@ class _TickColumns:
             mode=tuple(self.mode), gait=tuple(self.gait), target=a["target"],
             measured=a["measured"], phase=a["phase"], amplitude=a["amplitude"],
             offset=a["offset"], feed=a["feed"], support=a["support"], attitude=a["attitude"],
-            has_attitude=a["has_attitude"], stale=a["stale"], command=tuple(self.command),
+            has_attitude=a["has_attitude"], stale=a["stale"], duty=a["duty"],
+            command=tuple(self.command),
         )
 
 

@@ -147,21 +147,23 @@ class Recorder:
     def tick(self, tick: int, t: float, *, dt: float, lateness_us: float, mode: str, gait: str,
              target: npt.ArrayLike, measured: npt.ArrayLike, phase: npt.ArrayLike,
              amplitude: npt.ArrayLike, offset: npt.ArrayLike, feed: npt.ArrayLike,
-             support: npt.ArrayLike, attitude: tuple[float, float, float] | None,
+             support: npt.ArrayLike, duty: float,
+             attitude: tuple[float, float, float] | None,
              stale: bool, command: Mapping[str, object],
              pose: tuple[float, float, float, float, float, float] | None = None) -> bool:
         """Record one control tick (the ``/tick`` fields of docs/design.md §6). ``t``, ``dt`` [s];
         ``lateness_us`` [µs]; ``target``/``measured`` [rad], J values in layout order
         (NaN = not measured); ``phase`` [rad], ``amplitude``, ``offset``, ``feed`` and
-        ``support`` (bool), L values; ``attitude`` (roll, pitch, yaw) [rad] or ``None``;
+        ``support`` (bool), L values; ``duty`` the duty factor β (Eq. 4); ``attitude``
+        (roll, pitch, yaw) [rad] or ``None``;
         ``pose`` the body in the world (x, y, z [m], roll, pitch, yaw [rad]) if a pose
         source knows it (``/tf``), else ``None``.
         Returns False when the record was dropped (counted in :attr:`dropped`). All but
-        ``tick`` and ``t`` are keyword-only: sixteen values in a row are easy to swap."""
+        ``tick`` and ``t`` are keyword-only: seventeen values in a row are easy to swap."""
         self._check_open()
         frame = self._codec.pack(tick, t, dt, lateness_us, self._dropped, attitude, stale,
                                  target, measured, phase, amplitude, offset, feed, support,
-                                 pose)
+                                 duty, pose)
         if mode != self._mode or gait != self._gait or command != self._command:
             if not isinstance(command, Mapping):
                 raise TypeError(f"command must be a mapping, got {type(command).__name__}")

@@ -10,6 +10,7 @@ messages are JSON frames. The recorder process turns all of it into MCAP JSON me
 Tick payload, little endian, no padding (J joints, L legs)::
 
     Q tick   d t [s]   d dt [s]   d lateness [µs]   Q records dropped so far
+    d duty factor β in force (Eq. 4)
     B flags (1 = attitude present, 2 = attitude stale, 4 = pose present)
     d roll  d pitch  d yaw [rad]
     d x  d y  d z [m]  d roll  d pitch  d yaw [rad]   the body's pose in the world (NaN: none)
@@ -20,7 +21,6 @@ Tick payload, little endian, no padding (J joints, L legs)::
 from __future__ import annotations
 
 import enum
-import json
 import math
 import struct
 from collections.abc import Mapping, Sequence
@@ -30,12 +30,14 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from firmware_host.jsonsafe import dumps
+
 FRAME = struct.Struct("<IB")
 """Frame header: payload length in bytes, :class:`Kind`."""
 
 _F8 = np.dtype("<f8")
 _BOOL = np.dtype(np.bool_)
-_TICK_SCALARS = "QdddQBddddddddd"
+_TICK_SCALARS = "QdddQdBddddddddd"
 _ATTITUDE = 1
 _STALE = 2
 _POSE = 4
@@ -90,6 +92,7 @@ class TickSample:
     dt: float
     lateness_us: float
     dropped: int
+    duty: float
     attitude: tuple[float, float, float] | None
     stale: bool
     pose: tuple[float, float, float, float, float, float] | None  # x, y, z [m], r, p, y [rad]
@@ -136,11 +139,13 @@ class TickCodec:
         offset: npt.ArrayLike,
         feed: npt.ArrayLike,
         support: npt.ArrayLike,
+        duty: float,
         pose: tuple[float, float, float, float, float, float] | None = None,
     ) -> bytes:
         """One tick frame. Arrays may carry a batch axis of 1 (``(1, J)``); any other size
         than J (joints) or L (legs) values raises :class:`ValueError`. ``pose`` is the
-        body in the world (x, y, z [m], roll, pitch, yaw [rad]) when something knows it."""
+        body in the world (x, y, z [m], roll, pitch, yaw [rad]) when something knows it;
+        ``duty`` the duty factor β in force (Eq. 4)."""
         if attitude is None:
             flags, roll, pitch, yaw = (_STALE if stale else 0), math.nan, math.nan, math.nan
         elif len(attitude) == 3:
@@ -156,10 +161,10 @@ class TickCodec:
             raise ValueError(f"pose must be (x, y, z, roll, pitch, yaw) or None, got {pose!r}")
         try:
             head = self._head.pack(self.payload_size, Kind.TICK, tick, t, dt, lateness_us,
-                                   dropped, flags, roll, pitch, yaw, *pose)
+                                   dropped, duty, flags, roll, pitch, yaw, *pose)
         except struct.error as err:
             raise ValueError(f"tick record: tick must be an int >= 0, and t, dt, lateness_us, "
-                             f"the attitude and the pose must be numbers ({err})") from err
+                             f"duty, the attitude and the pose must be numbers ({err})") from err
         asarray = np.asarray
         frame = b"".join((
             head,
@@ -184,11 +189,11 @@ class TickCodec:
         """Decode a tick payload (the frame without its 5-byte header)."""
         values = self._body.unpack(payload)
         c = self._cuts
-        tick, t, dt, lateness, dropped, flags, roll, pitch, yaw = values[:9]
+        tick, t, dt, lateness, dropped, duty, flags, roll, pitch, yaw = values[:10]
         return TickSample(
-            tick=tick, t=t, dt=dt, lateness_us=lateness, dropped=dropped,
+            tick=tick, t=t, dt=dt, lateness_us=lateness, dropped=dropped, duty=duty,
             attitude=(roll, pitch, yaw) if flags & _ATTITUDE else None,
-            stale=bool(flags & _STALE), pose=values[9:15] if flags & _POSE else None,
+            stale=bool(flags & _STALE), pose=values[10:16] if flags & _POSE else None,
             target=list(values[c[0]:c[1]]), measured=list(values[c[1]:c[2]]),
             phase=list(values[c[2]:c[3]]), amplitude=list(values[c[3]:c[4]]),
             offset=list(values[c[4]:c[5]]), feed=list(values[c[5]:c[6]]),
@@ -209,26 +214,9 @@ def _jsonable(value: object) -> Any:
     return str(value)
 
 
-def _finite(value: Any) -> Any:
-    """``value`` with every NaN or infinity replaced by ``None`` (JSON has no spelling
-    for them); containers are rebuilt, everything else is returned as is."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_finite(v) for v in value]
-    return value
-
-
 def json_frame(kind: Kind, obj: object) -> bytes:
     """A JSON frame of ``obj``; non-finite floats are written as ``null``."""
-    try:
-        text = json.dumps(obj, default=_jsonable, allow_nan=False, separators=(",", ":"))
-    except ValueError:  # a NaN somewhere (a bad command is recorded as it came)
-        plain = json.loads(json.dumps(obj, default=_jsonable))
-        text = json.dumps(_finite(plain), allow_nan=False, separators=(",", ":"))
-    payload = text.encode()
+    payload = dumps(obj, default=_jsonable).encode()
     return FRAME.pack(len(payload), kind) + payload
 
 

@@ -110,8 +110,9 @@ TICK: Schema = {
                 "offset": _numbers("CPG units"),
                 "feed": _numbers("rad, vestibular feedback (Eq. 11-13)"),
                 "support": {"type": "array", "items": {"type": "boolean"}},
+                "duty": {"type": "number", "description": "duty factor β in force (Eq. 4)"},
             },
-            "required": ["name", "phase", "amplitude", "offset", "feed", "support"],
+            "required": ["name", "phase", "amplitude", "offset", "feed", "support", "duty"],
         },
         "attitude": {
             "type": "object",

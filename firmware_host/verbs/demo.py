@@ -13,7 +13,7 @@ import math
 
 from controllers.gaits import gaits_for
 from controllers.layout import RobotLayout, hexapod_layout, quadruped_layout
-from controllers.locomotion import Command, Locomotion
+from controllers.locomotion import GaitCommand, Locomotion
 
 ROBOTS = {"hexapod": (hexapod_layout, "tripod"), "quadruped": (quadruped_layout, "walk")}
 PRINT_EVERY_S = 0.1
@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
             return 2
     preset = gaits[gait]
     loco = Locomotion(layout, gaits, gait=gait)
-    command = Command(gait)
+    command = GaitCommand(gait)
     thighs = [layout.joint_names.index(f"{leg}_thigh") for leg in layout.leg_names]
     dt = 1.0 / args.rate
     ticks = round(args.duration * args.rate)

@@ -10,7 +10,7 @@ import numpy.typing as npt
 
 from controllers.gaits import GaitPreset, gaits_for
 from controllers.layout import RobotLayout
-from controllers.locomotion import Attitude, Command, Locomotion
+from controllers.locomotion import Attitude, GaitCommand, Locomotion
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -39,7 +39,7 @@ class Run:
         return out, rate
 
 
-def run(layout: RobotLayout, commands: list[tuple[float, Command]], dt: float,
+def run(layout: RobotLayout, commands: list[tuple[float, GaitCommand]], dt: float,
         attitude: Attitude | None = None, loco: Locomotion | None = None) -> Run:
     """Step a Locomotion through ``commands`` = [(seconds, command), ...]."""
     loco = loco or Locomotion(layout, gaits_for(layout), gait=commands[0][1].gait)

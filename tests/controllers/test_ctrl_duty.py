@@ -11,7 +11,7 @@ from ctrl_helpers import period_of, run
 from controllers.duty import DutyWarp, bi_gd_cpg
 from controllers.gaits import HEXAPOD_GAITS, QUADRUPED_GAITS, gaits_for
 from controllers.layout import hexapod_layout, quadruped_layout
-from controllers.locomotion import Command
+from controllers.locomotion import GaitCommand
 
 PHI = np.linspace(-20.0, 20.0, 4001).reshape(1, -1)
 
@@ -73,7 +73,7 @@ def test_measured_duty_factor_of_every_gait(family: dict[str, object], gait: str
     layout = quadruped_layout() if family is QUADRUPED_GAITS else hexapod_layout()
     period = period_of(gaits_for(layout)[gait])
     dt = 0.002
-    result = run(layout, [(3.0 + 2 * period, Command(gait))], dt)
+    result = run(layout, [(3.0 + 2 * period, GaitCommand(gait))], dt)
     _, rate = result.signal("thigh")
     last = rate[-round(2 * period / dt):]
     measured = (last > 0.0).mean(axis=0)  # support: the thigh signal rises (§3.3)

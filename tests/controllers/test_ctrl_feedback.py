@@ -10,16 +10,16 @@ import pytest
 from controllers.feedback import Attitude, FeedbackGains, leg_signs
 from controllers.gaits import QUADRUPED_GAITS, gaits_for
 from controllers.layout import hexapod_layout, quadruped_layout
-from controllers.locomotion import Command, Locomotion
+from controllers.locomotion import GaitCommand, Locomotion
 
 QUAD = quadruped_layout()
-STAND = Command("walk", walking=False)
+STAND = GaitCommand("walk", walking=False)
 
 
 def _standing_delta(attitude: Attitude, heading: float = 0.0) -> dict[str, float]:
     """Joint change from the stand pose caused by ``attitude`` alone (robot stopped)."""
     loco = Locomotion(QUAD, gaits_for(QUAD), gait="walk")
-    out = loco.step(0.01, Command("walk", heading=heading, walking=False), attitude)
+    out = loco.step(0.01, GaitCommand("walk", heading=heading, walking=False), attitude)
     delta = out.position[0] - loco.stand_pose()
     return dict(zip(QUAD.joint_names, delta.tolist(), strict=True))
 
@@ -110,6 +110,6 @@ def test_each_row_can_have_its_own_attitude(per_row_gains: bool) -> None:
 def test_bad_attitude_rows_are_refused_and_change_nothing(bad: object) -> None:
     loco, twin = (Locomotion(QUAD, gaits_for(QUAD), batch=3, gait="walk") for _ in range(2))
     with pytest.raises(ValueError, match=r"attitude must be an Attitude or a finite \(3, 3\)"):
-        loco.step(0.01, Command("walk"), bad)  # type: ignore[arg-type]
-    a, b = loco.step(0.01, Command("walk"), None), twin.step(0.01, Command("walk"), None)
+        loco.step(0.01, GaitCommand("walk"), bad)  # type: ignore[arg-type]
+    a, b = loco.step(0.01, GaitCommand("walk"), None), twin.step(0.01, GaitCommand("walk"), None)
     assert np.array_equal(a.position, b.position)

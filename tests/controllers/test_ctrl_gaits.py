@@ -10,7 +10,7 @@ from ctrl_helpers import period_of, rotate_to, run, touchdown_groups
 
 from controllers.gaits import HEXAPOD_GAITS, QUADRUPED_GAITS, GaitPreset, gaits_for
 from controllers.layout import LegSpec, RobotLayout, hexapod_layout, quadruped_layout
-from controllers.locomotion import Command
+from controllers.locomotion import GaitCommand
 
 # The footfall sequences of §5.1 and §6, starting at the group containing FL.
 SEQUENCES = {
@@ -30,7 +30,7 @@ def test_footfall_order_and_grouping(family: dict[str, GaitPreset], name: str) -
     layout = quadruped_layout() if family is QUADRUPED_GAITS else hexapod_layout()
     preset = family[name]
     period = period_of(preset)
-    result = run(layout, [(2.0 + 1.5 * period, Command(name))], 0.002)
+    result = run(layout, [(2.0 + 1.5 * period, GaitCommand(name))], 0.002)
     groups = rotate_to(touchdown_groups(result, period), "FL")
     assert groups == SEQUENCES[name.split("-", maxsplit=1)[0]]
 

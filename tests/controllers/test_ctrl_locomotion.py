@@ -11,20 +11,20 @@ from ctrl_helpers import period_of, run
 
 from controllers.gaits import HEXAPOD_GAITS, QUADRUPED_GAITS, gaits_for
 from controllers.layout import RobotLayout, hexapod_layout, quadruped_layout
-from controllers.locomotion import Attitude, Command, FeedbackGains, Locomotion
+from controllers.locomotion import Attitude, FeedbackGains, GaitCommand, Locomotion
 
 HEX, QUAD = hexapod_layout(), quadruped_layout()
 
 
-def _script(n: int, seed: int) -> list[tuple[float, Command, Attitude | None]]:
+def _script(n: int, seed: int) -> list[tuple[float, GaitCommand, Attitude | None]]:
     """A varied, jittered tick sequence: gait changes, speed, amplitude, stop, IMU gaps."""
     rng = np.random.default_rng(seed)
     gaits = ["tripod", "tetrapod", "wave"]
-    out: list[tuple[float, Command, Attitude | None]] = []
-    command = Command("tripod")
+    out: list[tuple[float, GaitCommand, Attitude | None]] = []
+    command = GaitCommand("tripod")
     for k in range(n):
         if k % 60 == 0:
-            command = Command(str(rng.choice(gaits)), speed=float(rng.uniform(0.5, 1.5)),
+            command = GaitCommand(str(rng.choice(gaits)), speed=float(rng.uniform(0.5, 1.5)),
                               amplitude=float(rng.uniform(0.5, 1.2)),
                               heading=float(rng.uniform(-1, 1)), walking=bool(k % 180))
         attitude = None if k % 45 < 5 else Attitude(*rng.uniform(-0.2, 0.2, 3).tolist())
@@ -32,7 +32,7 @@ def _script(n: int, seed: int) -> list[tuple[float, Command, Attitude | None]]:
     return out
 
 
-def _play(loco: Locomotion, script: list[tuple[float, Command, Attitude | None]]
+def _play(loco: Locomotion, script: list[tuple[float, GaitCommand, Attitude | None]]
           ) -> list[np.ndarray]:
     return [np.concatenate([o.position, o.velocity], axis=1)
             for o in (loco.step(dt, c, a) for dt, c, a in script)]
@@ -67,13 +67,13 @@ def test_restore_refuses_a_foreign_snapshot() -> None:
 def test_unknown_gait_is_refused_and_nothing_changes() -> None:
     loco, twin = Locomotion(HEX, gaits_for(HEX)), Locomotion(HEX, gaits_for(HEX))
     for robot in (loco, twin):
-        robot.step(0.02, Command("wave"), None)
+        robot.step(0.02, GaitCommand("wave"), None)
     with pytest.raises(ValueError, match="unknown gait 'moonwalk'; known gaits: tripod, "
                                          "tetrapod, wave"):
-        loco.step(0.02, Command("moonwalk"), None)
+        loco.step(0.02, GaitCommand("moonwalk"), None)
     with pytest.raises(ValueError, match="unknown gait"):
         loco.check_gait("moonwalk")
-    a, b = loco.step(0.02, Command("wave"), None), twin.step(0.02, Command("wave"), None)
+    a, b = loco.step(0.02, GaitCommand("wave"), None), twin.step(0.02, GaitCommand("wave"), None)
     assert np.array_equal(a.position, b.position) and loco.gait == "wave"
 
 
@@ -81,8 +81,9 @@ def test_unknown_gait_is_refused_and_nothing_changes() -> None:
 def test_bad_dt_is_refused_and_nothing_changes(dt: object) -> None:
     loco, twin = Locomotion(HEX, gaits_for(HEX)), Locomotion(HEX, gaits_for(HEX))
     with pytest.raises(ValueError, match="dt must be"):
-        loco.step(dt, Command("tripod"), None)  # type: ignore[arg-type]
-    a, b = loco.step(0.02, Command("tripod"), None), twin.step(0.02, Command("tripod"), None)
+        loco.step(dt, GaitCommand("tripod"), None)  # type: ignore[arg-type]
+    command = GaitCommand("tripod")
+    a, b = loco.step(0.02, command, None), twin.step(0.02, command, None)
     assert np.array_equal(a.position, b.position)
 
 
@@ -97,11 +98,11 @@ def test_bad_dt_is_refused_and_nothing_changes(dt: object) -> None:
 def test_bad_commands_are_refused(kwargs: dict[str, object], match: str) -> None:
     values: dict[str, object] = {"gait": "tripod"} | kwargs
     with pytest.raises(ValueError, match=match):
-        Command(**values)  # type: ignore[arg-type]
+        GaitCommand(**values)  # type: ignore[arg-type]
 
 
 def test_not_a_command_is_refused() -> None:
-    with pytest.raises(ValueError, match="command must be a Command"):
+    with pytest.raises(ValueError, match="command must be a GaitCommand"):
         Locomotion(HEX, gaits_for(HEX)).step(0.02, "tripod", None)  # type: ignore[arg-type]
 
 
@@ -109,9 +110,9 @@ def test_starts_standing_then_walks_and_stops_smoothly_into_the_stand_pose() -> 
     loco = Locomotion(QUAD, gaits_for(QUAD), gait="walk")
     stand = loco.stand_pose()
     assert loco.is_stopped and np.array_equal(stand, QUAD.joint_array("neutral"))
-    first = loco.step(0.004, Command("walk", walking=False), None)
+    first = loco.step(0.004, GaitCommand("walk", walking=False), None)
     assert np.array_equal(first.position[0], stand)
-    result = run(QUAD, [(4.0, Command("walk")), (3.0, Command("walk", walking=False))],
+    result = run(QUAD, [(4.0, GaitCommand("walk")), (3.0, GaitCommand("walk", walking=False))],
                  0.004, loco=loco)
     assert not np.allclose(result.position[1000], stand)  # it walked
     assert np.abs(np.diff(result.position, axis=0)).max() < 8.0 * 0.004  # never jumped
@@ -123,7 +124,7 @@ def test_starts_standing_then_walks_and_stops_smoothly_into_the_stand_pose() -> 
 
 def test_velocity_is_the_derivative_of_the_position() -> None:
     dt = 0.0005
-    result = run(HEX, [(1.0, Command("tripod")), (1.0, Command("wave", speed=1.3))], dt)
+    result = run(HEX, [(1.0, GaitCommand("tripod")), (1.0, GaitCommand("wave", speed=1.3))], dt)
     numeric = (result.position[2:] - result.position[:-2]) / (2 * dt)
     assert np.abs(numeric - result.velocity[1:-1]).max() < 0.02
 
@@ -131,13 +132,13 @@ def test_velocity_is_the_derivative_of_the_position() -> None:
 def test_speed_scales_the_frequency_and_amplitude_the_swing() -> None:
     preset = HEXAPOD_GAITS["tripod"]
     for speed in (0.5, 2.0):
-        result = run(HEX, [(1.0 + 3 * period_of(preset, speed), Command("tripod", speed=speed))],
-                     0.002)
+        command = GaitCommand("tripod", speed=speed)
+        result = run(HEX, [(1.0 + 3 * period_of(preset, speed), command)], 0.002)
         _, rate = result.signal("thigh")
         rising = np.nonzero((rate[:-1, 0] < 0) & (rate[1:, 0] >= 0))[0]
         measured = np.diff(rising[-3:]).mean() * 0.002
         assert measured == pytest.approx(period_of(preset, speed), rel=0.01)
-    half = run(HEX, [(3.0, Command("tripod", amplitude=0.5))], 0.002).signal("thigh")[0]
+    half = run(HEX, [(3.0, GaitCommand("tripod", amplitude=0.5))], 0.002).signal("thigh")[0]
     assert np.abs(half[-500:]).max() == pytest.approx(0.5 * preset.thigh * 0.05, rel=1e-3)
 
 
@@ -150,7 +151,7 @@ def test_gait_transitions_stay_within_servo_speed_and_relock(layout: RobotLayout
                                                              sequence: list[str]) -> None:
     dt, dwell = 0.01, 4.0
     gaits = gaits_for(layout)
-    result = run(layout, [(dwell, Command(g)) for g in sequence], dt)
+    result = run(layout, [(dwell, GaitCommand(g)) for g in sequence], dt)
     step = np.abs(np.diff(result.position, axis=0))
     assert np.all(step <= layout.joint_array("max_speed") * dt)  # one tick of servo slew
     ticks = round(dwell / dt)
@@ -166,7 +167,7 @@ def test_gait_transitions_stay_within_servo_speed_and_relock(layout: RobotLayout
 def test_population_rows_share_the_command_but_not_the_gains() -> None:
     gains = FeedbackGains(np.linspace(0, 1, 30), np.zeros(30), np.zeros(30))
     loco = Locomotion(QUAD, gaits_for(QUAD), batch=30, gains=gains)
-    out = loco.step(0.004, Command("trot"), Attitude(0.0, 0.1, 0.0))
+    out = loco.step(0.004, GaitCommand("trot"), Attitude(0.0, 0.1, 0.0))
     assert out.position.shape == out.velocity.shape == (30, 12)
     thighs = out.position[:, QUAD.joint_names.index("FL_thigh")]
     assert np.all(np.diff(thighs) < 0)  # more gain, more (negative) front correction
@@ -184,7 +185,7 @@ def test_per_row_attitudes_give_each_row_its_own_feedback(per_row_gains: bool) -
     singles = [Locomotion(QUAD, gaits_for(QUAD),
                           gains=FeedbackGains(kp[i], kr[i], ky[i]) if per_row_gains else None)
                for i in range(3)]
-    command = Command("trot", heading=0.3)  # row 1's yaw error wraps past −π
+    command = GaitCommand("trot", heading=0.3)  # row 1's yaw error wraps past −π
     for _ in range(5):
         out = batched.step(0.004, command, rows)
         for i, loco in enumerate(singles):
@@ -198,10 +199,10 @@ def test_per_row_attitudes_give_each_row_its_own_feedback(per_row_gains: bool) -
                                       "level"])
 def test_bad_per_row_attitude_is_refused_and_nothing_changes(attitude: object) -> None:
     loco = Locomotion(QUAD, gaits_for(QUAD), batch=3)
-    loco.step(0.004, Command("walk"), None)
+    loco.step(0.004, GaitCommand("walk"), None)
     before = loco.snapshot()
     with pytest.raises(ValueError, match=r"finite \(3, 3\) array"):
-        loco.step(0.004, Command("trot"), attitude)  # type: ignore[arg-type]
+        loco.step(0.004, GaitCommand("trot"), attitude)  # type: ignore[arg-type]
     after = loco.snapshot()
     assert after.gait == before.gait and after.command == before.command
     np.testing.assert_array_equal(after.cpg.state, before.cpg.state)

@@ -10,7 +10,7 @@ from ctrl_helpers import period_of, run
 
 from controllers.gaits import HEXAPOD_GAITS, gaits_for
 from controllers.layout import hexapod_layout, quadruped_layout
-from controllers.locomotion import Command
+from controllers.locomotion import GaitCommand
 from controllers.mapping import BLOCKS, FEED, joint_matrix, knee_ankle, thigh_knee
 
 W = np.linspace(-math.pi / 2, 3 * math.pi / 2, 2001)
@@ -42,7 +42,7 @@ def test_mappings_inside_the_hexapod_pipeline() -> None:
     layout = hexapod_layout()
     preset = HEXAPOD_GAITS["wave"]
     dt = 0.001
-    result = run(layout, [(4.0 + period_of(preset), Command("wave"))], dt)
+    result = run(layout, [(4.0 + period_of(preset), GaitCommand("wave"))], dt)
     last = round(period_of(preset) / dt)
     thigh, thigh_rate = (s[-last:] for s in result.signal("thigh"))
     knee, _ = (s[-last:] for s in result.signal("knee"))

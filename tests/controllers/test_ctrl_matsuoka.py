@@ -9,18 +9,18 @@ import pytest
 
 from controllers.gaits import gaits_for
 from controllers.layout import RobotLayout, hexapod_layout, quadruped_layout
-from controllers.locomotion import Attitude, Command
+from controllers.locomotion import Attitude, GaitCommand
 from controllers.matsuoka import Matsuoka
 
 HEX, QUAD = hexapod_layout(), quadruped_layout()
 DT = 0.01
 
 
-def _signals(layout: RobotLayout, gait: str, seconds: float, command: Command | None = None,
+def _signals(layout: RobotLayout, gait: str, seconds: float, command: GaitCommand | None = None,
              batch: int = 1) -> tuple[np.ndarray, np.ndarray, Matsuoka]:
     """Thigh and knee signals in CPG units, (ticks, n_legs), of row 0."""
     m = Matsuoka(layout, gaits_for(layout), batch=batch, gait=gait)
-    command = command or Command(gait)
+    command = command or GaitCommand(gait)
     thigh = [layout.joint_names.index(f"{leg}_thigh") for leg in layout.leg_names]
     knee = [layout.joint_names.index(f"{leg}_knee") for leg in layout.leg_names]
     pos = np.array([m.step(DT, command, None).position[0] for _ in range(round(seconds / DT))])
@@ -78,7 +78,7 @@ def test_locks_to_the_preset_lags_frequency_and_amplitude(layout: RobotLayout, g
 
 def test_speed_scales_the_frequency() -> None:
     preset = gaits_for(QUAD)["trot"]
-    thigh, _, _ = _signals(QUAD, "trot", 20.0, Command("trot", speed=1.5))
+    thigh, _, _ = _signals(QUAD, "trot", 20.0, GaitCommand("trot", speed=1.5))
     expected = 2 * math.pi / (preset.omega_per_second * 1.5)
     assert _period(thigh[-round(8 / DT):, 0]) == pytest.approx(expected, rel=3e-3)
 
@@ -96,7 +96,7 @@ def test_knee_lifts_only_while_the_thigh_falls_and_peaks_at_its_amplitude() -> N
 def test_rows_agree_targets_stay_in_limits_and_runs_repeat_bit_for_bit() -> None:
     gaits = gaits_for(HEX)
     one, two = Matsuoka(HEX, gaits, batch=3), Matsuoka(HEX, gaits, batch=3)
-    command = Command("tripod", amplitude=2.0, speed=3.0)
+    command = GaitCommand("tripod", amplitude=2.0, speed=3.0)
     lower, upper = HEX.joint_array("lower"), HEX.joint_array("upper")
     for k in range(600):
         attitude = Attitude(0.1, -0.1, 0.3) if k % 2 else np.full((3, 3), 0.2)  # ignored
@@ -112,7 +112,7 @@ def test_rows_agree_targets_stay_in_limits_and_runs_repeat_bit_for_bit() -> None
 def test_velocity_is_the_derivative_of_the_position_and_nothing_jumps(gait: str) -> None:
     dt = 0.005
     m = Matsuoka(QUAD, gaits_for(QUAD), gait=gait)
-    outs = [m.step(dt, Command(gait), None) for _ in range(2400)]
+    outs = [m.step(dt, GaitCommand(gait), None) for _ in range(2400)]
     pos = np.array([o.position[0] for o in outs])[-1000:]
     vel = np.array([o.velocity[0] for o in outs])[-1000:]
     # Per tick, trapezoidally: y = max(0, u) puts kinks in the signals, so a central
@@ -127,10 +127,10 @@ def test_velocity_is_the_derivative_of_the_position_and_nothing_jumps(gait: str)
 def test_stop_returns_to_the_stand_pose_and_walk_starts_again() -> None:
     m = Matsuoka(QUAD, gaits_for(QUAD), gait="walk")
     for _ in range(500):
-        m.step(DT, Command("walk"), None)
+        m.step(DT, GaitCommand("walk"), None)
     assert not m.is_stopped
     for _ in range(1500):
-        out = m.step(DT, Command("walk", walking=False), None)
+        out = m.step(DT, GaitCommand("walk", walking=False), None)
     assert m.is_stopped
     assert np.allclose(out.position[0], m.stand_pose(), atol=1e-3)
     assert np.all(m.support)
@@ -138,7 +138,7 @@ def test_stop_returns_to_the_stand_pose_and_walk_starts_again() -> None:
     assert np.abs(thigh[0]).max() < 0.05 * gaits_for(QUAD)["walk"].thigh
     assert np.abs(thigh[-1]).max() > 0.3 * gaits_for(QUAD)["walk"].thigh
     for _ in range(800):
-        out = m.step(DT, Command("walk"), None)
+        out = m.step(DT, GaitCommand("walk"), None)
     assert np.ptp(out.position[0]) > 0 and not m.is_stopped
 
 
@@ -147,16 +147,16 @@ def _state(m: Matsuoka) -> tuple[np.ndarray, ...]:
 
 
 @pytest.mark.parametrize(("command", "dt", "message"), [
-    (Command("moonwalk"), DT, "unknown gait 'moonwalk'; known gaits: walk, trot"),
-    (Command("walk"), math.nan, "dt must be a finite number"),
-    (Command("walk"), -0.01, "dt must be a finite number"),
-    ("walk", DT, "command must be a Command, got str"),
+    (GaitCommand("moonwalk"), DT, "unknown gait 'moonwalk'; known gaits: walk, trot"),
+    (GaitCommand("walk"), math.nan, "dt must be a finite number"),
+    (GaitCommand("walk"), -0.01, "dt must be a finite number"),
+    ("walk", DT, "command must be a GaitCommand, got str"),
 ])
 def test_bad_input_is_refused_and_changes_nothing(command: object, dt: float,
                                                   message: str) -> None:
     m = Matsuoka(QUAD, gaits_for(QUAD), gait="trot")
     for _ in range(50):
-        m.step(DT, Command("trot"), None)
+        m.step(DT, GaitCommand("trot"), None)
     before = _state(m)
     with pytest.raises(ValueError, match=message):
         m.step(dt, command, None)  # type: ignore[arg-type]
@@ -167,7 +167,7 @@ def test_bad_input_is_refused_and_changes_nothing(command: object, dt: float,
 def test_asymmetric_duty_gaits_are_refused() -> None:
     m = Matsuoka(HEX, gaits_for(HEX))
     with pytest.raises(ValueError, match=r"gait 'wave' has duty 0\.833; the Matsuoka baseline"):
-        m.step(DT, Command("wave"), None)
+        m.step(DT, GaitCommand("wave"), None)
     with pytest.raises(ValueError, match=r"duty 0\.667"):
         Matsuoka(HEX, gaits_for(HEX), gait="tetrapod")
 

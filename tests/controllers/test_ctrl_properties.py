@@ -16,7 +16,7 @@ from controllers.locomotion import (
     MAX_AMPLITUDE_SCALE,
     MAX_SPEED_SCALE,
     Attitude,
-    Command,
+    GaitCommand,
     Locomotion,
 )
 
@@ -25,9 +25,9 @@ angle = st.floats(-math.pi, math.pi)
 attitudes = st.one_of(st.none(), st.builds(Attitude, angle, angle, angle))
 
 
-def commands(gaits: list[str]) -> st.SearchStrategy[Command]:
+def commands(gaits: list[str]) -> st.SearchStrategy[GaitCommand]:
     return st.builds(
-        Command,
+        GaitCommand,
         gait=st.sampled_from(gaits),
         speed=st.floats(1e-3, MAX_SPEED_SCALE),
         amplitude=st.floats(0.0, MAX_AMPLITUDE_SCALE),
@@ -37,7 +37,7 @@ def commands(gaits: list[str]) -> st.SearchStrategy[Command]:
 
 
 @st.composite
-def scripts(draw: st.DrawFn) -> tuple[str, list[tuple[float, Command, Attitude | None, int]]]:
+def scripts(draw: st.DrawFn) -> tuple[str, list[tuple[float, GaitCommand, Attitude | None, int]]]:
     robot = draw(st.sampled_from(sorted(LAYOUTS)))
     gaits = sorted(gaits_for(LAYOUTS[robot]))
     steps = draw(st.lists(
@@ -49,7 +49,7 @@ def scripts(draw: st.DrawFn) -> tuple[str, list[tuple[float, Command, Attitude |
 @settings(max_examples=40, deadline=None)
 @given(scripts(), st.booleans())
 def test_targets_stay_finite_and_inside_limits(script: tuple[str, list[tuple[
-        float, Command, Attitude | None, int]]], with_gains: bool) -> None:
+        float, GaitCommand, Attitude | None, int]]], with_gains: bool) -> None:
     robot, steps = script
     layout = LAYOUTS[robot]
     lower, upper = layout.joint_array("lower"), layout.joint_array("upper")

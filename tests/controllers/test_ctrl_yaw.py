@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from controllers.feedback import MAX_STRIDE_CUT, FeedbackGains, leg_signs, stride_factors
 from controllers.gaits import gaits_for
 from controllers.layout import RobotLayout, hexapod_layout, quadruped_layout
-from controllers.locomotion import Attitude, Command, Locomotion
+from controllers.locomotion import Attitude, GaitCommand, Locomotion
 
 FloatArray = npt.NDArray[np.float64]
 LAYOUTS = {"hexapod": hexapod_layout(), "quadruped": quadruped_layout()}
@@ -44,7 +44,7 @@ def _walking(robot: str, ky: float, batch: int = 1) -> Locomotion:
     loco = Locomotion(layout, gaits_for(layout), batch=batch,
                       gains=FeedbackGains(0.0, 0.0, ky), gait=GAIT[robot])
     for _ in range(round(1.0 / DT[robot])):
-        loco.step(DT[robot], Command(GAIT[robot]), Attitude(0.0, 0.0, 0.0))
+        loco.step(DT[robot], GaitCommand(GAIT[robot]), Attitude(0.0, 0.0, 0.0))
     return loco
 
 
@@ -77,10 +77,10 @@ def test_a_yaw_error_scales_the_strides_of_one_side(robot: str, error: float,
     rows = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, error]])
     dt, scale = DT[robot], _thigh_scale(layout)
     for _ in range(round(1.0 / dt)):  # the stride factors settle (rate a = 40 /s)
-        out = loco.step(dt, Command(GAIT[robot]), rows)
+        out = loco.step(dt, GaitCommand(GAIT[robot]), rows)
     ratios = []
     for _ in range(round(0.5 / dt)):
-        out = loco.step(dt, Command(GAIT[robot]), rows)
+        out = loco.step(dt, GaitCommand(GAIT[robot]), rows)
         swing = _thigh_signal(layout, out.position) - scale * loco.offset
         big = np.abs(swing[0]) > 0.2 * np.abs(swing[0]).max()
         ratios.append(np.where(big, swing[1] / np.where(big, swing[0], 1.0), np.nan))
@@ -102,7 +102,7 @@ def test_the_yaw_error_wraps_the_short_way(yaw: float, heading: float, turns: in
     """Whole turns of yaw or heading change nothing, and the side that shortens is the
     one of the short way round: |error| ≤ π."""
     def error(y: float, h: float) -> float:
-        _STANDING.step(0.02, Command("tripod", heading=h), Attitude(0.0, 0.0, y))
+        _STANDING.step(0.02, GaitCommand("tripod", heading=h), Attitude(0.0, 0.0, y))
         return float(_STANDING.yaw_error[0])
 
     base = error(yaw, heading)
@@ -120,7 +120,7 @@ def test_across_pi_the_robot_turns_the_short_way() -> None:
     left): the left legs shorten a little, the right ones not at all."""
     loco = _walking("hexapod", 2.0)
     for _ in range(50):  # 1 s: the stride factors settle
-        loco.step(0.02, Command("tripod", heading=-3.1), Attitude(0.0, 0.0, 3.1))
+        loco.step(0.02, GaitCommand("tripod", heading=-3.1), Attitude(0.0, 0.0, 3.1))
     left = np.array([leg.side == "left" for leg in LAYOUTS["hexapod"].legs])
     short = 6.2 - 2.0 * math.pi  # −0.083
     assert loco.yaw_error[0] == pytest.approx(short)
@@ -146,7 +146,7 @@ def test_no_heading_or_yaw_drives_a_thigh_beyond_the_gaits_own_excursion(
     for heading, yaw, imu, repeat in script:
         for _ in range(repeat):
             attitude = Attitude(0.0, 0.0, yaw) if imu else None
-            out = loco.step(dt, Command(GAIT[robot], heading=heading), attitude)
+            out = loco.step(dt, GaitCommand(GAIT[robot], heading=heading), attitude)
             swing = _thigh_signal(layout, out.position) - scale * loco.offset
             assert np.all(np.abs(swing) <= scale * np.abs(loco.amplitude) + 1e-12)
             assert np.all(out.position > lower) and np.all(out.position < upper)
@@ -163,9 +163,9 @@ def test_a_heading_step_moves_no_thigh_faster_than_its_actuator(robot: str) -> N
     dt = DT[robot]
     idx = [layout.joint_names.index(f"{leg}_thigh") for leg in layout.leg_names]
     limit = layout.joint_array("max_speed")[idx]
-    last = loco.step(dt, Command(GAIT[robot]), Attitude(0.0, 0.0, 0.0)).position[0, idx]
+    last = loco.step(dt, GaitCommand(GAIT[robot]), Attitude(0.0, 0.0, 0.0)).position[0, idx]
     fastest, reversed_ = 0.0, False
-    turn = Command(GAIT[robot], heading=math.pi - 0.01)
+    turn = GaitCommand(GAIT[robot], heading=math.pi - 0.01)
     for k in range(round(3.0 / dt)):
         attitude = Attitude(0.0, 0.0, 0.0) if k * dt < 1.5 else None  # IMU lost at 1.5 s
         q = loco.step(dt, turn, attitude).position[0, idx]
@@ -181,7 +181,7 @@ def test_a_heading_step_moves_no_thigh_faster_than_its_actuator(robot: str) -> N
 def test_snapshot_and_restore_replay_a_turn_bit_exactly() -> None:
     layout = LAYOUTS["hexapod"]
     loco = _walking("hexapod", 5.0)
-    turn = Command("tripod", heading=0.5)
+    turn = GaitCommand("tripod", heading=0.5)
     yaws = np.linspace(0.0, 0.4, 60)
     for yaw in yaws[:20]:
         loco.step(0.02, turn, Attitude(0.0, 0.0, float(yaw)))

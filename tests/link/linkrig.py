@@ -19,10 +19,10 @@ from typing import Any
 import zenoh
 
 from firmware_host.link import (
-    Command,
     CommandSpec,
     LinkConfig,
     LinkOverrides,
+    LinkQuery,
     OperatorConfig,
     RobotLink,
 )
@@ -203,7 +203,7 @@ class BareLink:
         receive(self._barrier, "the barrier query").drop()  # finalised without a reply
         assert list(pending) == []
 
-    def poll(self, max_commands: int = 16) -> list[Command]:
+    def poll(self, max_commands: int = 16) -> list[LinkQuery]:
         """One :meth:`RobotLink.poll`, once every command sent so far has arrived."""
         self.delivered()
         return self.link.poll(max_commands)

@@ -70,7 +70,7 @@ class SyntheticLoop:
             "lateness_us": 40.0 + 10.0 * math.sin(k), "mode": "standup" if k < 20 else "walk",
             "gait": self.gait, "target": target, "measured": measured, "phase": phase,
             "amplitude": np.full(len(phase), min(1.0, t)), "offset": np.zeros(len(phase)),
-            "feed": 0.01 * np.sin(phase), "support": np.cos(phase) > 0,
+            "feed": 0.01 * np.sin(phase), "support": np.cos(phase) > 0, "duty": 0.75,
             "attitude": None if k % 50 == 0 else (0.02 * math.sin(t), 0.01 * math.cos(t),
                                                   0.1 * t),
             "stale": k % 30 == 0,

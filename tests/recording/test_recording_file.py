@@ -74,7 +74,7 @@ def test_the_file_holds_exactly_what_the_loop_fed(recorded: dict[str, Recorded],
             assert not ticks.has_attitude[k] and np.isnan(ticks.attitude[k]).all()
         else:
             assert ticks.has_attitude[k] and tuple(ticks.attitude[k]) == fed["attitude"]
-        assert ticks.stale[k] == fed["stale"]
+        assert ticks.stale[k] == fed["stale"] and ticks.duty[k] == fed["duty"]
     assert [(c.verb, c.reply["ok"]) for c in got.commands] == [("walk", True), ("gait", False)]
     assert got.commands[1].args == {"gait": "bogus"} and got.commands[1].t == 150 / 500
     assert got.statuses[0].status == {"mode": "walk", "tick": 0, "faults": []}

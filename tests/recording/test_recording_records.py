@@ -31,7 +31,7 @@ def _pack(codec: TickCodec, arrays: dict[str, np.ndarray], attitude: object = (0
           stale: bool = False) -> bytes:
     return codec.pack(7, 0.014, 0.002, 55.5, 3, attitude, stale, arrays["target"],  # type: ignore[arg-type]
                       arrays["measured"], arrays["phase"], arrays["amplitude"],
-                      arrays["offset"], arrays["feed"], arrays["support"])
+                      arrays["offset"], arrays["feed"], arrays["support"], 0.75)
 
 
 def test_tick_round_trip_is_bit_exact() -> None:
@@ -49,7 +49,7 @@ def test_tick_round_trip_is_bit_exact() -> None:
         assert getattr(sample, name) == arrays[name].tolist(), name
     assert math.isnan(sample.measured[2])
     assert sample.measured[:2] == arrays["measured"][:2].tolist()
-    assert sample.support == [True, False]
+    assert sample.support == [True, False] and sample.duty == 0.75
 
 
 def test_no_attitude_and_stale_flag_survive() -> None:

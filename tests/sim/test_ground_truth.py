@@ -124,7 +124,7 @@ def _record(path: Path, poses: list[tuple[float, ...] | None]) -> list[dict[str,
         rec.tick(k, 0.04 * k, dt=0.04, lateness_us=0.0, mode="walk", gait="trot",
                  target=[0.0, 0.0], measured=[0.0, 0.0], phase=[0.0, 0.0],
                  amplitude=[0.0, 0.0], offset=[0.0, 0.0], feed=[0.0, 0.0],
-                 support=[True, False], attitude=(0.05, -0.1, 0.3), stale=False,
+                 support=[True, False], duty=0.5, attitude=(0.05, -0.1, 0.3), stale=False,
                  command={}, pose=pose)  # type: ignore[arg-type]
     assert rec.close().error is None
     with path.open("rb") as stream:
@@ -153,7 +153,7 @@ def test_a_pose_of_the_wrong_length_is_refused_and_nothing_is_sent(tmp_path: Pat
             rec.tick(0, 0.0, dt=0.04, lateness_us=0.0, mode="walk", gait="trot",
                      target=[0.0, 0.0], measured=[0.0, 0.0], phase=[0.0, 0.0],
                      amplitude=[0.0, 0.0], offset=[0.0, 0.0], feed=[0.0, 0.0],
-                     support=[True, False], attitude=None, stale=False, command={},
+                     support=[True, False], duty=0.5, attitude=None, stale=False, command={},
                      pose=(1.0, 2.0))  # type: ignore[arg-type]
     finally:
         summary = rec.close()

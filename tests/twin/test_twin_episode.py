@@ -7,7 +7,7 @@ import pytest
 
 from calibration.episode import CONTROL_RATE_HZ, EpisodeResult, layout_of, run_episodes, twin_of
 from controllers.gaits import gaits_for
-from controllers.locomotion import Command, FeedbackGains, Locomotion
+from controllers.locomotion import FeedbackGains, GaitCommand, Locomotion
 from sim_stub.twin.batch import TwinBatch
 
 GAITS = [("hexapod", "tripod"), ("hexapod", "tetrapod"), ("hexapod", "wave"),
@@ -57,7 +57,7 @@ def test_thread_count_does_not_change_the_result() -> None:
         sims = TwinBatch(twin, 3, threads=threads)
         sims.reset(loco.stand_pose())
         for _ in range(50):
-            targets = loco.step(0.02, Command("tetrapod"), sims.attitude)
+            targets = loco.step(0.02, GaitCommand("tetrapod"), sims.attitude)
             sims.step(10, targets.position)
         runs.append((sims.position, sims.attitude, sims.time))
     assert runs[0][2] == pytest.approx(1.0)
