@@ -15,7 +15,9 @@ at ``neutral``.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Literal, get_args
 
 import numpy as np
@@ -96,6 +98,51 @@ class JointSpec:
             raise ValueError(f"{owner}: max_speed must be > 0 rad/s, got {self.max_speed}")
 
 
+@dataclass(frozen=True, eq=False)
+class JointLimits:
+    """Where each joint may go and how fast: ``lower``, ``upper`` [rad] and ``max_speed``
+    [rad/s], (n_joints,) read-only arrays in joint order.
+
+    One object per robot, built once from its description (:attr:`RobotLayout.limits`)
+    and shared by the controllers and the service's safety stage (docs/design.md §3)."""
+
+    lower: FloatArray
+    upper: FloatArray
+    max_speed: FloatArray
+
+    def __post_init__(self) -> None:
+        arrays = [np.array(getattr(self, f), dtype=float) for f in ("lower", "upper",
+                                                                   "max_speed")]
+        lower, upper, speed = arrays
+        if not (lower.ndim == 1 and lower.shape == upper.shape == speed.shape):
+            raise ValueError("joint limits must be three (n_joints,) arrays")
+        if not (np.all(np.isfinite(lower)) and np.all(np.isfinite(upper))
+                and np.all(lower < upper)):
+            raise ValueError("joint limits must be finite with lower < upper")
+        if not np.all(speed > 0):
+            raise ValueError("max_speed must be positive for every joint")
+        for name, array in zip(("lower", "upper", "max_speed"), arrays, strict=True):
+            array.flags.writeable = False
+            object.__setattr__(self, name, array)
+
+    @classmethod
+    def of(cls, joints: Sequence[JointSpec]) -> JointLimits:
+        return cls(np.array([j.lower for j in joints]), np.array([j.upper for j in joints]),
+                   np.array([j.max_speed for j in joints]))
+
+    def clamp(self, position: FloatArray) -> FloatArray:
+        """``position`` [rad], (..., n_joints), clamped into [lower, upper] (a new array)."""
+        clamped: FloatArray = np.minimum(np.maximum(position, self.lower), self.upper)
+        return clamped
+
+    def clamp_targets(self, position: FloatArray, velocity: FloatArray) -> FloatArray:
+        """A controller's targets clamped into the limits, with the feed-forward
+        ``velocity`` zeroed (in place) wherever a position was clamped: none into a limit."""
+        clamped = self.clamp(position)
+        velocity *= clamped == position
+        return clamped
+
+
 @dataclass(frozen=True)
 class RobotLayout:
     """Legs and joints in the order the controller reports them.
@@ -151,6 +198,11 @@ class RobotLayout:
             if leg.name == name:
                 return i
         raise ValueError(f"unknown leg {name!r}; legs: {', '.join(self.leg_names)}")
+
+    @cached_property
+    def limits(self) -> JointLimits:
+        """The joints' limits, built once per layout."""
+        return JointLimits.of(self.joints)
 
     def joint_array(self, field: str) -> FloatArray:
         """A fresh (n_joints,) array of one numeric JointSpec field, in joint order."""

@@ -171,7 +171,7 @@ class Locomotion:
         # population) go through the FEED block, one matmul per tick.
         self._shared = gains is None or all(
             np.ndim(getattr(gains, k)) == 0 for k in ("kp", "kr", "ky"))
-        self._lower, self._upper = layout.joint_array("lower"), layout.joint_array("upper")
+        self._limits = layout.limits
         self._nj = nj
         self._feed_on = False
         self._use_gains(first)
@@ -256,10 +256,7 @@ class Locomotion:
         self._feedback(dt, attitude, rows)
         out = rowwise(self._x, self._g)
         raw, velocity = out[:, : self._nj], out[:, self._nj:]
-        position = np.maximum(raw, self._lower)
-        np.minimum(position, self._upper, out=position)
-        velocity *= position == raw  # no feed-forward into a limit
-        return JointTargets(position, velocity)
+        return JointTargets(self._limits.clamp_targets(raw, velocity), velocity)
 
     def _feedback(self, dt: float, attitude: Attitude | FloatArray | None,
                   rows: FloatArray | None) -> None:
@@ -377,8 +374,7 @@ class Locomotion:
         x = np.zeros(self._x.shape[1])
         x[-1] = 1.0
         x[mapping.OFFSET * self._n: (mapping.OFFSET + 1) * self._n] = self._preset.offset
-        pose: FloatArray = np.clip((x @ self._g)[: self._nj], self._lower, self._upper)
-        return pose
+        return self._limits.clamp((x @ self._g)[: self._nj])
 
     # ------------------------------------------------------------------ replay
     def snapshot(self) -> LocomotionState:

@@ -106,7 +106,7 @@ class Matsuoka:
         # Joint gather: q_j = neutral_j + dir_j·scale_j·signal[role_j, leg_j] (hips: neutral).
         self._neutral = layout.joint_array("neutral")
         self._gain = layout.joint_array("direction") * layout.joint_array("scale")
-        self._lower, self._upper = layout.joint_array("lower"), layout.joint_array("upper")
+        self._limits = layout.limits
         self._driven = np.array([j.role != "hip" for j in layout.joints])
         self._index = np.array([
             _ROLES.index(j.role) * n + layout.leg_index(j.leg) if j.role != "hip" else 0
@@ -241,9 +241,7 @@ class Matsuoka:
             sig_rate[:, role * n:(role + 1) * n] = r_rate[role] * shape + r[role] * shape_rate
         raw = self._neutral + np.where(self._driven, self._gain * sig[:, self._index], 0.0)
         velocity = np.where(self._driven, self._gain * sig_rate[:, self._index], 0.0)
-        position = np.clip(raw, self._lower, self._upper)
-        velocity *= position == raw
-        return JointTargets(position, velocity)
+        return JointTargets(self._limits.clamp_targets(raw, velocity), velocity)
 
     # ------------------------------------------------------------------ telemetry
     @property
@@ -271,5 +269,4 @@ class Matsuoka:
         sig = np.zeros(3 * self._n)
         sig[: self._n] = self._preset.offset
         raw = self._neutral + np.where(self._driven, self._gain * sig[self._index], 0.0)
-        pose: FloatArray = np.clip(raw, self._lower, self._upper)
-        return pose
+        return self._limits.clamp(raw)

@@ -81,8 +81,6 @@ class MitJointBus:
         arm_timeout: float = MIT_ARM_TIMEOUT_S,
     ) -> None:
         self.name, self.indices, self.joint_names = _placement(bus, joints)
-        self._lower = np.array([j.lower for _, j in joints])
-        self._upper = np.array([j.upper for _, j in joints])
         self._can = can_bus
         self.driver = MitCanDriver(can_bus, [motor_joint(j) for _, j in joints], name=bus.name)
         self._zeros = np.zeros(len(joints))
@@ -102,7 +100,8 @@ class MitJointBus:
         if not self.driver.enabled:
             self.driver.poll(now)
             return
-        hold = np.clip(np.nan_to_num(self.positions, nan=0.0), self._lower, self._upper)
+        # The driver clamps every position it sends into the joint's limits.
+        hold = np.nan_to_num(self.positions, nan=0.0)
         if self._limp:
             self.driver.send(hold, self._zeros, now, kp=0.0, kd=0.0)
         else:

@@ -61,13 +61,8 @@ def verify(recording: Recording) -> VerifyResult:
         )
     description = parse_description(recording.description_toml, f"{recording.path} (stored)")
     locomotion = build_locomotion(description)
-    joints = description.joints
-    safety = SafetyStage(
-        np.array([j.lower for j in joints]),
-        np.array([j.upper for j in joints]),
-        np.array([j.max_speed for j in joints]),
-        initial=np.zeros(len(joints)),
-    )
+    limits = locomotion.layout.limits
+    safety = SafetyStage(limits, initial=np.zeros(len(limits.lower)))
     ticks = recording.ticks
     joint_names = recording.layout.joint_names
     leg_names = recording.layout.leg_names

@@ -20,6 +20,8 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
+from controllers.layout import JointLimits
+
 FloatArray = npt.NDArray[np.float64]
 
 
@@ -35,21 +37,14 @@ class SafetyStage:
     and the velocity feed-forward that goes with them.
 
     Arrays are per joint, shape ``(n_joints,)``, in joint radians (velocities rad/s).
+    ``limits`` is the robot's one :class:`~controllers.layout.JointLimits`, the same the
+    controller clamps to (docs/design.md §2 says where limits are enforced and why).
     """
 
-    def __init__(
-        self, lower: FloatArray, upper: FloatArray, max_speed: FloatArray, initial: FloatArray
-    ) -> None:
-        if not (
-            np.all(np.isfinite(lower)) and np.all(np.isfinite(upper)) and np.all(lower < upper)
-        ):
-            raise ValueError("joint limits must be finite with lower < upper")
-        if not np.all(max_speed > 0):
-            raise ValueError("max_speed must be positive for every joint")
-        self._lower = np.asarray(lower, dtype=float)
-        self._upper = np.asarray(upper, dtype=float)
-        self._max_speed = np.asarray(max_speed, dtype=float)
-        self._last = np.clip(np.nan_to_num(initial, nan=0.0), self._lower, self._upper)
+    def __init__(self, limits: JointLimits, initial: FloatArray) -> None:
+        self.limits = limits
+        self._lower, self._upper, self._max_speed = limits.lower, limits.upper, limits.max_speed
+        self._last = limits.clamp(np.nan_to_num(initial, nan=0.0))
         self.nan_replaced = 0  # targets the NaN guard had to replace (since start)
         self.clamped = 0  # targets clipped to a joint limit
         self.slew_limited = 0  # targets held back by the slew limit
@@ -63,7 +58,7 @@ class SafetyStage:
     def reset(self, position: FloatArray) -> None:
         """Restart from measured positions (after init or an estop clear); NaN keeps the old."""
         fresh = np.where(np.isfinite(position), position, self._last)
-        self._last = np.clip(fresh, self._lower, self._upper)
+        self._last = self.limits.clamp(fresh)
 
     def apply(self, target: FloatArray, velocity: FloatArray, dt: float) -> SafeTargets:
         """Safe targets and feed-forward for this tick; ``dt`` is the real elapsed time [s]."""
@@ -73,7 +68,7 @@ class SafetyStage:
         if bad.any():
             self.nan_replaced += int(bad.sum())
             target = np.where(bad, self._last, target)
-        clipped = np.clip(target, self._lower, self._upper)
+        clipped = self.limits.clamp(target)
         was_clamped = clipped != target
         self.clamped += int(np.count_nonzero(was_clamped))
         # A gap longer than a minute lets any joint go anywhere anyway; the cap keeps the

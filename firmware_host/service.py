@@ -73,12 +73,9 @@ class Service:
         self._ticks_per_s = max(1, round(description.rate_hz))
         self.clock = DeadlineClock(self.period)
         self.stats = LoopStats(self.period)
-        lower = np.array([j.lower for j in description.joints])
-        upper = np.array([j.upper for j in description.joints])
-        speed = np.array([j.max_speed for j in description.joints])
         self.stand_pose = np.asarray(locomotion.stand_pose(), dtype=float)
         self.rest_pose = np.array([j.rest for j in description.joints])
-        self.safety = SafetyStage(lower, upper, speed, initial=self.stand_pose)
+        self.safety = SafetyStage(locomotion.layout.limits, initial=self.stand_pose)
         self.layout = RecordLayout(
             description.robot_id,
             tuple(j.name for j in description.joints),

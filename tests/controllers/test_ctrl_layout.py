@@ -5,9 +5,17 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
-from controllers.layout import JointSpec, LegSpec, RobotLayout, hexapod_layout, quadruped_layout
+from controllers.layout import (
+    JointLimits,
+    JointSpec,
+    LegSpec,
+    RobotLayout,
+    hexapod_layout,
+    quadruped_layout,
+)
 
 THIGH = JointSpec("FL_thigh", "FL", "thigh", 1.2, 1.0, 0.0952, -1.0, 3.5, 8.0)
 
@@ -80,3 +88,33 @@ def test_layout_validation() -> None:
         RobotLayout(legs, (THIGH, fr)).leg_index("XX")
     with pytest.raises(ValueError, match="not a numeric joint field"):
         RobotLayout(legs, (THIGH, fr)).joint_array("role")
+
+
+def test_joint_limits_are_built_once_per_layout_and_cannot_be_changed() -> None:
+    layout = hexapod_layout()
+    limits = layout.limits
+    assert layout.limits is limits  # the controllers and the safety stage share this one
+    np.testing.assert_array_equal(limits.lower, layout.joint_array("lower"))
+    np.testing.assert_array_equal(limits.max_speed, layout.joint_array("max_speed"))
+    with pytest.raises(ValueError, match="read-only"):
+        limits.upper[0] = 10.0
+
+
+def test_joint_limits_clamp_targets_and_hold_no_feed_forward_into_a_limit() -> None:
+    limits = JointLimits(np.array([-1.0, 0.0]), np.array([1.0, 2.0]), np.array([3.0, 3.0]))
+    velocity = np.array([[0.5, -0.5], [0.5, 0.5]])
+    position = limits.clamp_targets(np.array([[2.0, 1.0], [0.0, -1.0]]), velocity)
+    np.testing.assert_array_equal(position, [[1.0, 1.0], [0.0, 0.0]])
+    np.testing.assert_array_equal(velocity, [[0.0, -0.5], [0.5, 0.0]])
+
+
+@pytest.mark.parametrize("lower, upper, speed, match", [
+    ([0.0, math.nan], [1.0, 1.0], [1.0, 1.0], "finite with lower < upper"),
+    ([0.0, 1.0], [1.0, 1.0], [1.0, 1.0], "finite with lower < upper"),
+    ([0.0, 0.0], [1.0, 1.0], [1.0, 0.0], "max_speed must be positive"),
+    ([0.0, 0.0], [1.0, 1.0], [1.0], "three \\(n_joints,\\) arrays"),
+])
+def test_bad_joint_limits_are_refused(lower: list[float], upper: list[float],
+                                      speed: list[float], match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        JointLimits(np.array(lower), np.array(upper), np.array(speed))

@@ -8,6 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from controllers.layout import JointLimits
 from firmware_host.safety import SafetyStage
 
 LOWER = np.array([-1.0, -2.6, -0.5])
@@ -17,7 +18,7 @@ INITIAL = np.array([1.2, -2.0, 0.0])
 
 
 def _stage() -> SafetyStage:
-    return SafetyStage(LOWER, UPPER, SPEED, initial=INITIAL)
+    return SafetyStage(JointLimits(LOWER, UPPER, SPEED), initial=INITIAL)
 
 
 any_float = st.floats(allow_nan=True, allow_infinity=True, width=64)
@@ -90,6 +91,6 @@ def test_limits_clamp_before_the_slew_limit() -> None:
 
 def test_bad_construction_is_refused() -> None:
     with pytest.raises(ValueError, match="lower < upper"):
-        SafetyStage(UPPER, LOWER, SPEED, initial=np.zeros(3))
+        JointLimits(UPPER, LOWER, SPEED)
     with pytest.raises(ValueError, match="max_speed"):
-        SafetyStage(LOWER, UPPER, np.zeros(3), initial=np.zeros(3))
+        JointLimits(LOWER, UPPER, np.zeros(3))
