@@ -45,7 +45,7 @@ GAITS: dict[Robot, tuple[str, ...]] = {"hexapod": ("tripod", "tetrapod", "wave")
 
 
 @dataclass(frozen=True)
-class Durations:
+class HeadingRunDurations:
     """Seconds of simulated time: the drift run, and the step run before and after the
     heading command."""
 
@@ -54,8 +54,8 @@ class Durations:
     after: float
 
 
-FULL = Durations(drift=30.0, lead=5.0, after=15.0)
-QUICK = Durations(drift=4.0, lead=1.0, after=3.0)  # drift > the wave's 3 s cycle
+FULL = HeadingRunDurations(drift=30.0, lead=5.0, after=15.0)
+QUICK = HeadingRunDurations(drift=4.0, lead=1.0, after=3.0)  # drift > the wave's 3 s cycle
 
 
 @dataclass(frozen=True)
@@ -190,7 +190,7 @@ class Row:
     step: Step
 
 
-def bench(gains: Mapping[Robot, Mapping[str, FeedbackGains]], durations: Durations,
+def bench(gains: Mapping[Robot, Mapping[str, FeedbackGains]], durations: HeadingRunDurations,
           kys: Sequence[float] | None = None,
           only: Sequence[tuple[Robot, str]] | None = None) -> list[Row]:
     """Drift (hexapod gaits) and step (every gait) for each robot's ``gains`` per gait, or,
@@ -220,7 +220,7 @@ def _f(value: float, digits: int = 3) -> str:
     return "—" if math.isnan(value) else f"{value:+.{digits}f}"
 
 
-def table(rows: Sequence[Row], durations: Durations) -> str:
+def table(rows: Sequence[Row], durations: HeadingRunDurations) -> str:
     """The rows as a markdown table with a verdict per row against issue 12's targets."""
     head = (f"| robot | gait | k_y | drift at {durations.drift:g} s [rad] | peak abs yaw "
             f"[rad] | speed straight [m/s] | reach {STEP_HEADING:g} ± {TOLERANCE:g} rad [s] | "

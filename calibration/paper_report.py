@@ -21,7 +21,7 @@ from calibration.paper import CONTROLLERS, PAPER_FOOTFALLS, SIX_GAITS, WalkOutco
 
 
 @dataclass(frozen=True)
-class Durations:
+class ExperimentDurations:
     """Seconds of simulated time per run of each experiment."""
 
     gaits: float
@@ -31,8 +31,8 @@ class Durations:
     settle: float  # start-up skipped before attitude ranges are taken
 
 
-FULL = Durations(gaits=8.0, transition=12.0, slope=40.0, compare=30.0, settle=5.0)
-QUICK = Durations(gaits=3.0, transition=4.0, slope=6.0, compare=5.0, settle=1.0)
+FULL = ExperimentDurations(gaits=8.0, transition=12.0, slope=40.0, compare=30.0, settle=5.0)
+QUICK = ExperimentDurations(gaits=3.0, transition=4.0, slope=6.0, compare=5.0, settle=1.0)
 
 # §5.4, Fig. 20-24 (walk, gallop): pitch range, roll range [rad], speed [m/s].
 PAPER_COMPARISON = {
@@ -65,7 +65,7 @@ def _save(fig: Figure, path: Path) -> str:
     return paper_figures.save(fig, path).name
 
 
-def _gaits(d: Durations, out: Path, notes: list[str]) -> tuple[str, list[str]]:
+def _gaits(d: ExperimentDurations, out: Path, notes: list[str]) -> tuple[str, list[str]]:
     runs = paper.gait_runs(d.gaits)
     figures = [_save(paper_figures.gait_diagrams(runs, [g for r, g in SIX_GAITS if r == robot]),
                      out / name)
@@ -95,7 +95,7 @@ def _gaits(d: Durations, out: Path, notes: list[str]) -> tuple[str, list[str]]:
     return table, figures
 
 
-def _transition(d: Durations, out: Path, notes: list[str]) -> tuple[str, list[str]]:
+def _transition(d: ExperimentDurations, out: Path, notes: list[str]) -> tuple[str, list[str]]:
     results = {label: paper.transition_run(d.transition, feedback)
                for label, feedback in (("GD-CPG", False), ("RG-CPG", True))}
     figure = _save(paper_figures.transition({k: r for k, (r, _) in results.items()},
@@ -124,7 +124,7 @@ def _transition(d: Durations, out: Path, notes: list[str]) -> tuple[str, list[st
     return table, [figure]
 
 
-def _slope(d: Durations, out: Path, notes: list[str]) -> tuple[str, list[str]]:
+def _slope(d: ExperimentDurations, out: Path, notes: list[str]) -> tuple[str, list[str]]:
     results = paper.slope_runs(d.slope)
     figure = _save(paper_figures.slope({g: r for g, (r, _) in results.items()}),
                    out / "fig19_slope.png")
@@ -150,7 +150,7 @@ def _slope(d: Durations, out: Path, notes: list[str]) -> tuple[str, list[str]]:
     return table, [figure]
 
 
-def _comparison(d: Durations, out: Path, notes: list[str]) -> tuple[str, list[str]]:
+def _comparison(d: ExperimentDurations, out: Path, notes: list[str]) -> tuple[str, list[str]]:
     results = paper.comparison_runs(d.compare, d.settle)
     runs = {g: r for g, (r, _) in results.items()}
     scores = {g: [a[c].fitness for c in CONTROLLERS] for g, (_, a) in results.items()}

@@ -2,8 +2,10 @@
 
 :class:`ServiceLinks` is the one object the loop talks to for docs/design.md §2 steps 2 and 6. It
 holds the Zenoh link and the recorder when they are configured and skips the parts that
-are not, so the loop reads the same either way. Telemetry payloads are only built when
-their stream is due, and recording is one non-blocking pipe write per tick.
+are not, so the loop reads the same either way. It is handed values (a
+:class:`~firmware_host.tick_record.TickRecord` per tick, status mappings, log lines) and
+never reads the service. Telemetry payloads are built by :mod:`firmware_host.telemetry`
+only when their stream is due, and recording is one non-blocking pipe write per tick.
 """
 
 from __future__ import annotations
