@@ -1,4 +1,5 @@
-"""The operator's command is one GaitCommand, built when a command changes, not per tick."""
+"""The operator's command is one GaitCommand, built when a command changes, not per tick;
+the joint limits are one object, shared by the controller and the safety stage."""
 
 from __future__ import annotations
 
@@ -52,3 +53,12 @@ def test_the_controller_gets_a_new_command_only_when_a_command_changes_it() -> N
     # command, then standing at that speed through the stop: three objects in all.
     assert sorted((c.speed, c.walking) for c in built) == [(1.0, True), (1.5, False),
                                                            (1.5, True)]
+
+
+def test_the_safety_stage_clamps_to_the_controllers_own_limits() -> None:
+    with mit_quadruped() as rig:
+        service = rig.run(duration=0.1)
+    limits = service.locomotion.layout.limits
+    assert service.safety.limits is limits  # one JointLimits, built once from the description
+    lower = [j.lower for j in rig.description.joints]
+    assert limits.lower.tolist() == lower and not limits.lower.flags.writeable
