@@ -12,6 +12,12 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
+
+# No per-example deadline: it is a timing assert, and on a shared 2-core machine any example
+# can be descheduled for longer than hypothesis' default 200 ms.
+settings.register_profile("gaitd", deadline=None)
+settings.load_profile("gaitd")
 
 _LEAK_GRACE_S = 2.0
 
