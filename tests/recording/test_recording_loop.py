@@ -119,6 +119,7 @@ def test_close_is_idempotent_and_a_closed_recorder_refuses_records(start_recorde
         _loop(rec).run(rec, 1, paced=False)
 
 
+@pytest.mark.slow  # seconds of a real recorder process behind a 1 kHz loop
 def test_a_stalled_recorder_never_blocks_the_loop(start_recorder: Start, tmp_path: Path) -> None:
     rec = start_recorder(tmp_path / "stall.mcap")
     loop = _loop(rec)
@@ -147,6 +148,7 @@ def test_a_stalled_recorder_never_blocks_the_loop(start_recorder: Start, tmp_pat
     assert info.missing_ticks == summary.dropped and info.gaps >= 1
 
 
+@pytest.mark.slow  # seconds of a real recorder process behind a 1 kHz loop
 def test_an_unwritable_directory_leaves_the_loop_running(start_recorder: Start,
                                                          tmp_path: Path) -> None:
     (tmp_path / "plain-file").write_text("not a directory")
@@ -161,6 +163,7 @@ def test_an_unwritable_directory_leaves_the_loop_running(start_recorder: Start,
     assert summary.lost == summary.sent  # handed over before the recorder gave up: counted
 
 
+@pytest.mark.slow  # seconds of a real recorder process behind a 1 kHz loop
 def test_a_full_disk_stops_the_recorder_not_the_loop(start_recorder: Start,
                                                      tmp_path: Path) -> None:
     path = tmp_path / "full.mcap"
