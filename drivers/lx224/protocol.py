@@ -12,10 +12,12 @@ servo side, so the simulator in ``sim_stub`` speaks exactly what the driver pars
 - Units: position 0–1000 = 0–240°, 0.24° per unit, 500 at the centre; the offset uses the
   same unit (±125 ≈ ±30°); voltages are millivolts, temperatures °C, move times ms.
 
-One encoder per frame type: :func:`encode_request` / :func:`encode_reply` build any frame
-from the command table (the spec-literal definition); the control tick's
-MOVE_TIME_WRITEs come from :class:`MoveBatch`, the same bytes (a property test in
-``tests/lx224/test_lx224_codec.py`` checks it) for every servo of a bus at once.
+:func:`encode_request` / :func:`encode_reply` build any frame from the command table: the
+spec-literal definition, and the encoder of everything but the tick's moves.
+The control tick's MOVE_TIME_WRITEs come from :class:`MoveBatch`, which looks the same
+bytes up for every servo of a bus at once (a property test in
+``tests/lx224/test_lx224_codec_fast.py`` checks them against :func:`encode_request`).
+Replies have one decoder, :func:`decode_reply` after ``wire.parse_frames``.
 
 Pure: no I/O, no clock.
 """

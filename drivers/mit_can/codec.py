@@ -1,9 +1,11 @@
 """MIT Mini Cheetah CAN wire format: pure bit packing, no I/O (docs/ref/mit-can.md §1).
 
 After Ben Katz's firmware (``bgkatz/motorcontrol``: ``can.c`` ``pack_reply`` /
-``unpack_cmd``, ``math_ops.c``). All quantities here are in *motor* units: position [rad],
-velocity [rad/s], torque [N·m], kp [N·m/rad], kd [N·m·s/rad]; the joint mapping (sign,
-zero offset) lives in :mod:`drivers.mit_can.models`.
+``unpack_cmd``, ``math_ops.c``). Units: position [rad], velocity [rad/s], torque [N·m],
+kp [N·m/rad], kd [N·m·s/rad]; the module-level functions work in *motor* units, while
+:func:`pack_joint_command`, :class:`CommandEncoder` and :class:`ReplyDecoder` take a
+:class:`~drivers.mit_can.models.MotorJoint` and work in *joint* units (its sign, zero
+offset and limits).
 
 Command, host → motor (ID = motor CAN_ID, 8 bytes, big-endian bit fields)::
 
