@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from drivers.lx224.joints import JointMap, ServoJoint
@@ -38,6 +38,7 @@ def _reference(servo_ids: list[int], positions: list[int], time_ms: int) -> byte
     )
 
 
+@settings(deadline=None)  # per-example wall time is no property; the bytes are
 @given(data=st.data(), servo_ids=ids, time_ms=times)
 def test_move_batch_is_byte_identical_to_the_table_encoder(
     data: st.DataObject, servo_ids: list[int], time_ms: int
@@ -50,6 +51,7 @@ def test_move_batch_is_byte_identical_to_the_table_encoder(
         assert batch.encode(positions) == _reference(servo_ids, positions, time_ms)
 
 
+@settings(deadline=None)  # per-example wall time is no property; the bytes are
 @given(
     data=st.data(),
     servo_ids=ids,
@@ -115,6 +117,7 @@ def angles(joint: ServoJoint) -> st.SearchStrategy[float]:
     )
 
 
+@settings(deadline=None)  # per-example wall time is no property; the bytes are
 @given(data=st.data(), joints=servo_joints())
 def test_joint_map_units_are_the_per_joint_definition(
     data: st.DataObject, joints: list[ServoJoint]
@@ -127,6 +130,7 @@ def test_joint_map_units_are_the_per_joint_definition(
         assert jmap.encode_moves(np.array(q)) == _reference(list(jmap.ids), want, 20)
 
 
+@settings(deadline=None)  # per-example wall time is no property; the bytes are
 @given(
     joints=servo_joints(),
     where=st.integers(0, 17),
@@ -144,6 +148,7 @@ def test_non_finite_targets_are_refused_by_both(
         joints[where].to_units(bad)
 
 
+@settings(deadline=None)  # per-example wall time is no property; the bytes are
 @given(data=st.data(), joints=servo_joints())
 def test_moves_round_trip_within_half_a_unit(data: st.DataObject, joints: list[ServoJoint]) -> None:
     jmap = JointMap(joints, 0.02)

@@ -169,6 +169,7 @@ def test_nan_raises_value_error_in_both_encoders(
         _reference(joint, args)
 
 
+@settings(deadline=None)  # per-example wall time is no property; the bytes are
 @given(data=st.data(), joint=joints())
 def test_command_round_trips_within_one_code(data: st.DataObject, joint: MotorJoint) -> None:
     lim, s = joint.motor_limits, joint.sign
@@ -215,6 +216,7 @@ def _close(fast: float, ref: float, scale: float) -> bool:
     return abs(fast - ref) <= 4 * math.ulp(scale + abs(ref))
 
 
+@settings(deadline=None)  # per-example wall time is no property; the bytes are
 @given(
     joint=joints(),
     frames=st.lists(
@@ -253,6 +255,7 @@ def test_reply_decoder_gives_the_reference_values(
     assert math.isnan(decoder.position)
 
 
+@settings(deadline=None)  # per-example wall time is no property; the bytes are
 @given(joint=joints(), length=st.integers(0, 12))
 def test_a_reply_of_the_wrong_length_is_refused_and_changes_nothing(
     joint: MotorJoint, length: int
@@ -271,6 +274,7 @@ def test_a_reply_of_the_wrong_length_is_refused_and_changes_nothing(
         assert (decoder.position, decoder.velocity, decoder.torque, decoder.temperature) == before
 
 
+@settings(deadline=None)  # per-example wall time is no property; the bytes are
 @given(
     joint=joints(),
     p=st.floats(-12.4, 12.4),
