@@ -176,13 +176,16 @@ class Service:
         target, velocity = self._control(dt)  # 3. control
         safe, velocity = self.safety.apply(target, velocity, dt)  # 4. safety
         self._write(safe, velocity, now)  # 5. write
-        if self.links.wants_records:  # 6. publish, record
-            self.links.publish(self._record(timing, safe), now, self.stats, self.clock.overruns)
+        links = self.links
+        if links.wants_records:  # 6. publish, record
+            record = self._record(timing, safe, links.wants_legs(now))
+            links.publish(record, now, self.stats, self.clock.overruns)
         self._watchdog.tick(now)  # 7. notify
         self.tick += 1
 
-    def _record(self, timing: TickTiming, safe: np.ndarray) -> TickRecord:
-        """What this tick did, for the links and the recorder (docs/design.md §2 step 6)."""
+    def _record(self, timing: TickTiming, safe: np.ndarray, with_legs: bool) -> TickRecord:
+        """What this tick did, for the links and the recorder (docs/design.md §2 step 6);
+        the leg states only ``with_legs``."""
         loco, hardware = self.locomotion, self.hardware
         pose = hardware.pose()
         return TickRecord(
@@ -205,7 +208,9 @@ class Service:
                 loco.feed[0],
                 loco.support[0],
                 loco.duty,
-            ),
+            )
+            if with_legs
+            else None,
             pose=None
             if pose is None
             else (pose.x, pose.y, pose.z, pose.roll, pose.pitch, pose.yaw),

@@ -20,6 +20,7 @@ from firmware_host.clock import LoopStats
 from firmware_host.link.robot import QUERIES_PER_POLL, RobotLink
 from firmware_host.recording.recorder import Recorder
 from firmware_host.telemetry import (
+    LEG_STREAM,
     TICK_STREAMS,
     Payload,
     loop_payload,
@@ -84,6 +85,14 @@ class ServiceLinks:
         building them)."""
         return self.link is not None or self.recorder is not None
 
+    def wants_legs(self, now: float) -> bool:
+        """Whether this tick's record needs its leg states: for the recorder, or a stream
+        that is due at ``now`` [s] and shows them."""
+        if self.recorder is not None:
+            return True
+        link = self.link
+        return link is not None and link.due(LEG_STREAM, now)
+
     def publish(
         self, record: TickRecord, now: float, loop: LoopStats, overruns_total: int
     ) -> None:
@@ -106,6 +115,7 @@ class ServiceLinks:
             self._recorded, self._recorded_stepped = record.command, record.stepped
             self._recorded_fields = recorded_command(record)
         legs, attitude = record.legs, record.attitude
+        assert legs is not None, "wants_legs is True with a recorder"
         recorder.tick(
             record.tick,
             record.t,

@@ -75,6 +75,8 @@ def imu_payload(record: TickRecord) -> Payload:
 def cpg_payload(record: TickRecord) -> Payload:
     """``telemetry/cpg``: the leg states of the GD-CPG network and the duty factor."""
     legs = record.legs
+    if legs is None:
+        raise ValueError(f"tick {record.tick}: the record was built without its leg states")
     return {
         "tick": record.tick,
         "gait": legs.gait,
@@ -94,6 +96,8 @@ TICK_STREAMS: dict[str, Callable[[TickRecord], Payload]] = {
     "cpg": cpg_payload,
 }
 """The telemetry streams built from a tick record alone, live and replayed alike."""
+LEG_STREAM = "cpg"
+"""The one stream that needs the record's leg states."""
 
 
 def loop_payload(tick: int, snapshot: LoopSnapshot, overruns_total: int) -> Payload:

@@ -54,6 +54,8 @@ class TickRecord:
     ``target`` [rad] what left the safety stage, ``measured`` [rad] (NaN: not measured),
     J values in layout order. ``pose`` the body in the world when something knows it (a
     simulation), else None. ``faults`` the active faults as the status carries them.
+    ``legs`` is None on a tick no one needs them (no recorder and the ``cpg`` stream not
+    due): they cost a dozen numpy calls, the rest of the record next to nothing.
     ``layout`` names the robot, its joints and legs (one object for the whole run).
     """
 
@@ -68,6 +70,6 @@ class TickRecord:
     attitude: Attitude | None
     target: FloatArray
     measured: FloatArray
-    legs: LegStates
+    legs: LegStates | None
     pose: Pose | None
     faults: tuple[Mapping[str, object], ...]
