@@ -1,8 +1,7 @@
-"""No two classes of the service, controllers and calibration share a name (issue 13).
+"""No two classes of gaitd's five rooms share a name (issue 13).
 
 Four classes were named ``Command`` and three ``Attitude``; a reader (and an import) had to
-know which one was meant. ``drivers/`` and ``sim_stub/`` join ``ROOMS`` once their own
-names are unique too.
+know which one was meant.
 """
 
 from __future__ import annotations
@@ -12,7 +11,7 @@ from collections import defaultdict
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-ROOMS = ("controllers", "firmware_host", "calibration")
+ROOMS = ("controllers", "drivers", "sim_stub", "firmware_host", "calibration")
 
 
 def test_every_class_name_is_defined_once() -> None:
