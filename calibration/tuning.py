@@ -9,8 +9,10 @@ Table III (F = 3.0, CR = 0.9, G = 70, N = 30) with 10 s episodes on flat ground.
 The paper gives no search range. Table IV's gains lie in 0.12…0.93; in the twin the
 walk's best gains lie beyond the old box [0, 1.5]: in [0, 4] DE's best was k_p = 3.74
 (at the bound), in [0, 8] k_r = 6.56 (fitness 0.0822 against Table IV's 0.072 m/s over
-15 s), so the box here is [0, 8] for each gain [rad of thigh per rad of attitude];
-negative gains would turn the reflex into a positive feedback.
+15 s), and on the slope device k_r = 10 was the only roll gain that carried a trot with
+Table V's k_y across it (docs/twin.md), so the box here is [0, 16] for each gain (k_p,
+k_r in rad of thigh per rad of attitude, k_y in stride fraction per rad); negative gains
+would turn the reflex into a positive feedback.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ from controllers.feedback import FeedbackGains
 
 FloatArray = npt.NDArray[np.float64]
 
-BOUNDS: tuple[tuple[float, float], ...] = ((0.0, 8.0), (0.0, 8.0), (0.0, 8.0))
+BOUNDS: tuple[tuple[float, float], ...] = ((0.0, 16.0), (0.0, 16.0), (0.0, 16.0))
 EPISODE_S = 10.0
 
 

@@ -111,10 +111,14 @@ _GALLOP = _quad((0.0, PI, 0.0, PI))  # (FL, FR)–(RL, RR); Table VI's "π²" is
 # chosen by Eq. 10 (§3.5) for the simulations: a swing clearance H = 0.02 m on the shipped
 # leg (l₂ = 0.35 m, θ₂ = 0.6 rad) needs A_k = 0.0948 rad. In the twin a higher clearance
 # rolls the two-leg-support walk and trot further (H = 0.058 m, the old A_k = 0.25: walk
-# roll ±0.22 rad, 0.04 m/s; on the slope device H = 0.025–0.03 m rolls the trot over;
-# docs/twin.md). The physical robot's presets (Table IX) keep
-# the knee swing it measured, −2.0 → −2.25 rad (Fig. 25b / 27b).
+# roll ±0.22 rad, 0.04 m/s; docs/twin.md). The slope presets lift H = 0.03 m
+# (A_k = 0.1383 rad): on the 11° ramp the ground rises under the swinging foot; with the
+# trot's stride-form k_y 16 the RG trot-slope crosses in 29.8 s at 0.02 m and in 16.9 s
+# at 0.03 m (with Table V's k_y 0.12 it stalled on the up-ramp at 0.02 m and fell at
+# 0.03–0.04 m; docs/twin.md). The physical robot's presets (Table IX) keep the knee swing
+# it measured, −2.0 → −2.25 rad (Fig. 25b / 27b).
 _KNEE_Q = 0.0948
+_KNEE_SLOPE = 0.1383
 _KNEE_ROBOT = 0.25
 # k_p, k_r are Table IV's. Its k_y (0.16, 0.12, 0.28) are gains of an additive thigh offset,
 # which in the twin does not steer (controllers.feedback); here k_y is the stride form's
@@ -142,8 +146,9 @@ QUADRUPED_GAITS: dict[str, GaitPreset] = {
         _q("walk", "Table I; gains Table IV", _WALK, PI / 20, 1.05, _WALK_GAINS),
         _q("trot", "Table I; gains Table IV", _TROT, PI / 22.5, 2.55, _TROT_GAINS),
         _q("gallop", "Table I; gains Table IV", _GALLOP, PI / 20, 1.35, _GALLOP_GAINS),
-        _q("trot-slope", "Table V", _TROT, PI / 17.5, 2.78, _TROT_GAINS, a=2.4),
-        _q("gallop-slope", "Table V", _GALLOP, PI / 16, 1.56, _GALLOP_GAINS, a=2.4),
+        _q("trot-slope", "Table V", _TROT, PI / 17.5, 2.78, _TROT_GAINS, a=2.4, knee=_KNEE_SLOPE),
+        _q("gallop-slope", "Table V", _GALLOP, PI / 16, 1.56, _GALLOP_GAINS, a=2.4,
+           knee=_KNEE_SLOPE),
         _q("walk-gd", "Table VI (GD-CPG, no feedback)", _WALK, PI / 20, 1.05,
            FeedbackGains(0.0, 0.0, 0.0)),
         _q("gallop-gd", "Table VI (GD-CPG, no feedback)", _GALLOP, PI / 22.5, 1.35,
