@@ -148,11 +148,13 @@ def test_gaitd_calibrate_amplitudes_refuses_bad_requests(
 
 
 def test_the_quadruped_knee_amplitudes_are_eq_10_for_the_chosen_clearances() -> None:
-    """Issue 12: A_k is designed (Eq. 10) for H = 0.02 m on the shipped leg; the physical
-    robot's presets keep Fig. 25b's 0.25."""
+    """Issue 12: A_k is designed (Eq. 10) for H = 0.02 m on the shipped leg, H = 0.03 m for
+    the slope device's presets (docs/twin.md); the physical robot's presets keep Fig. 25b's
+    0.25."""
     quad = leg_model("quadruped")
     for name, preset in QUADRUPED_GAITS.items():
         if name.endswith("-robot"):
             assert preset.knee == 0.25
         else:
-            assert preset.knee == pytest.approx(knee_amplitude(quad, 0.02), abs=1e-4)
+            clearance = 0.03 if name.endswith("-slope") else 0.02
+            assert preset.knee == pytest.approx(knee_amplitude(quad, clearance), abs=1e-4)
