@@ -47,7 +47,7 @@ CONTROL_RATE_HZ: dict[str, float] = {"hexapod": 50.0, "quadruped": 250.0}
 # together. A gait not listed keeps its preset's Table IV / V / VII gains.
 SHIPPED_FEEDBACK: dict[str, dict[str, FeedbackGains]] = {
     "hexapod": {},
-    "quadruped": {"walk-rg": FeedbackGains(1.4191, 6.5579, 0.1961)},
+    "quadruped": {},
 }
 
 
