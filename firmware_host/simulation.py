@@ -121,11 +121,12 @@ class GroundTruth:
     sent (at power-up) to the newest one read; :attr:`fell` is the world's verdict, latched
     (the twin: trunk tilted more than 60° from upright or its origin below 45 % of the
     stand height above the ground, ``sim_stub.twin.model.fallen``; the kinematic body
-    cannot fall).
+    cannot fall), up to :meth:`stop_watching_for_falls`.
     """
 
     def __init__(self, receiver: PoseReceiver) -> None:
         self._receiver = receiver
+        self._verdict: bool | None = None
 
     def read(self) -> Pose | None:
         p = self._receiver.latest()
@@ -141,8 +142,17 @@ class GroundTruth:
 
     @property
     def fell(self) -> bool:
+        if self._verdict is not None:
+            return self._verdict
         last = self._receiver.latest()
         return last is not None and last.fell
+
+    def stop_watching_for_falls(self) -> None:
+        """Keep :attr:`fell` as it is now: the robot is about to lower itself on purpose
+        (the walk-down's rest pose puts the hexapod's belly on the ground, below the
+        fall height), and that is no fall. Later calls change nothing."""
+        if self._verdict is None:
+            self._verdict = self.fell
 
     def close(self) -> None:
         self._receiver.close()

@@ -17,8 +17,9 @@ from firmware_host.description.reader import ConfigError
 from firmware_host.extras import MissingExtraError, require
 from firmware_host.link.cliargs import add_robot_link_arguments, robot_link_overrides
 from firmware_host.link.errors import LinkError
+from firmware_host.modes import Mode
 from firmware_host.runner import open_links, print_summary, run_service
-from firmware_host.service import walk_when_standing
+from firmware_host.service import Service, walk_when_standing
 from firmware_host.simulation import PlantKind, SimulatedRobot, SimulationError
 from sim_stub.terrain import TERRAINS
 from sim_stub.twin.ground import GROUNDS
@@ -147,11 +148,18 @@ def _run(args: argparse.Namespace) -> int:
                     "(grant CAP_SYS_NICE, or raise the rtprio limit)",
                     file=sys.stderr,
                 )
+            walk = walk_when_standing(gait)
+
+            def script(service: Service) -> None:
+                walk(service)
+                if service.mode in (Mode.REST, Mode.UNLOADED):  # lowering itself on purpose
+                    truth.stop_watching_for_falls()
+
             summary = run_service(
                 robot.description,
                 links,
                 duration=args.duration,
-                script=walk_when_standing(gait),
+                script=script,
                 device_pids=robot.device_pids,
                 pose_source=truth,
             )

@@ -122,3 +122,22 @@ def test_a_push_on_the_kinematic_body_is_refused() -> None:
     description = load_description(shipped_description_path("hexapod"))
     with SimulatedRobot(description) as robot, pytest.raises(Exception, match="physics body"):
         robot.request("push", velocity=(0.0, 1.0, 0.0))
+
+
+@pytest.mark.slow
+def test_the_physics_hexapod_lowered_to_rest_has_not_fallen(tmp_path: Path) -> None:
+    """The walk-down's rest pose puts the hexapod's belly on the ground, below the fall
+    height: a deliberate crouch, which the summary must not call a fall."""
+    record = tmp_path / "rest.mcap"
+    done = subprocess.run(
+        [sys.executable, "-m", "firmware_host.cli", "sim", "--physics", "--config",
+         str(_tolerant("hexapod", tmp_path)), "--duration", "3", "--no-network",
+         "--record", str(record)],
+        capture_output=True, text=True, timeout=120, check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    line = done.stdout.strip().splitlines()[-1]
+    found = SUMMARY.search(line)
+    assert found and found[2] == "no", line
+    heights = [m["translation"]["z"] for m in _tf(record)]
+    assert heights[-1] < 0.45 * max(heights)  # it did lie down, below the fall height
