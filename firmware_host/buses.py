@@ -129,9 +129,14 @@ class MitJointBus:
     def silence(self) -> BusSilence:
         health = self.driver.health
         motors = health.motors
+
+        def times(values: list[float | None], none: float) -> FloatArray:
+            return np.array([none if t is None else t for t in values])
+
         return BusSilence(
-            np.array([-np.inf if m.last_reply is None else m.last_reply for m in motors]),
-            np.array([np.nan if m.waiting_since is None else m.waiting_since for m in motors]),
+            times([m.last_reply for m in motors], -np.inf),
+            times([m.waiting_since for m in motors], np.nan),
+            times([m.third_last_reply for m in motors], np.nan),
             f"bus {self.name} off" if health.bus.bus_off else None,
         )
 
@@ -243,6 +248,7 @@ class LxJointBus:
         return BusSilence(
             np.array([h.last_seen for h in health]),
             np.array([h.unanswered_since for h in health]),
+            np.array([h.third_last_seen for h in health]),
             None if error is None else f"port {self.driver.url}: {error}",
         )
 

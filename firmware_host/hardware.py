@@ -78,6 +78,7 @@ class BusSilence(NamedTuple):
 
     last_seen: FloatArray  # per joint, time of the latest reply [s]; -inf or NaN: never
     waiting_since: FloatArray  # per joint, the oldest request unanswered since; NaN: none
+    third_last_seen: FloatArray  # per joint, time of the third-latest reply; -inf, NaN: none
     fault: str | None  # the whole bus is gone, and why
 
 
@@ -222,7 +223,7 @@ class Hardware:
         and every joint of a bus that is gone."""
         lost = []
         for bus in self.buses:
-            seen, waiting, gone = bus.silence()
+            seen, waiting, _, gone = bus.silence()
             if gone is not None:
                 lost += [DeviceFault(name, gone) for name in bus.joint_names]
                 continue
@@ -233,19 +234,26 @@ class Hardware:
                     lost.append(DeviceFault(name, f"no reply for {silent_for:.3f} s"))
         return lost
 
-    def bus_answered_others_after(self, joint: str) -> bool:
-        """True when ``joint``'s bus answered another joint well after (half the silence
-        rule after) ``joint``'s oldest unanswered request, as of the last :meth:`collect`.
-        The device side was running then and served later requests but not this one, so
-        the silence is the joint's own, however loaded the host: a starved device serves
-        its requests in order when it runs, and a starved host asks nobody."""
+    def bus_kept_answering_others(self, joint: str) -> bool:
+        """True when, as of the last :meth:`collect`, another joint on ``joint``'s bus had
+        three replies since ``joint``'s oldest unanswered request: then the device side ran
+        and skipped ``joint``, however loaded the host.
+
+        A device side serves its bus's requests in the order they were sent, and each round
+        of requests (a tick on CAN, a position sweep on LX-224HV) asks every joint in the
+        same order, so between a neighbour's replies to two rounds it answers ``joint``'s
+        request of the later round. A starved device that answers
+        its backlog late, even stalling in the middle of a tick's requests, gives a
+        neighbour at most one reply more than ``joint``; three leave no doubt. Comparing
+        reply *times* with the request's is not enough: a late reply answers an old request.
+        """
         for bus in self.buses:
             if joint not in bus.joint_names:
                 continue
-            seen, waiting, _ = bus.silence()
+            silence = bus.silence()
             mine = bus.joint_names.index(joint)
-            others = np.delete(seen, mine)
-            return bool(np.any(others > waiting[mine] + self._silent_s / 2))
+            others = np.delete(silence.third_last_seen, mine)
+            return bool(np.any(others > silence.waiting_since[mine]))
         raise KeyError(joint)
 
     def imu_fault(self) -> DeviceFault | None:

@@ -408,14 +408,14 @@ class Service:
         """The joints gone quiet, and "host too busy" beside each if the host, not the
         device, is the likelier cause (:func:`~firmware_host.hostload.host_too_busy`) —
         never beside a joint whose bus kept answering the others after its request
-        (:meth:`~firmware_host.hardware.Hardware.bus_answered_others_after`)."""
+        (:meth:`~firmware_host.hardware.Hardware.bus_kept_answering_others`)."""
         evidence = self._host_load.evidence(self.now)
         if not host_too_busy(evidence):
             return list(lost)
         why = f"host too busy ({describe(evidence)})"
         return [
             f
-            if self.hardware.bus_answered_others_after(f.joint)
+            if self.hardware.bus_kept_answering_others(f.joint)
             else DeviceFault(f.joint, f"{f.reason}; {why}")
             for f in lost
         ]

@@ -20,7 +20,9 @@ class ServoHealth:
     is False until the first reply and after ``miss_limit`` consecutive missed replies; a
     reply that comes after its timeout (``late_replies``) is used, but does not count as
     answering. ``unanswered_since`` is when the reply to the oldest read missed since the
-    latest reply was due (NaN if none was missed), on the same clock.
+    latest reply was due (NaN if none was missed), on the same clock. ``third_last_seen`` is
+    when the third-latest reply came (NaN before three): a servo answering three times while
+    another's request goes unanswered proves the device side, not the host, skipped it.
     """
 
     servo_id: int
@@ -33,6 +35,7 @@ class ServoHealth:
     checksum_errors: int
     last_seen: float
     unanswered_since: float
+    third_last_seen: float
     voltage_mv: float
     temperature_c: float
     over_temperature: bool
@@ -85,6 +88,8 @@ class HealthTracker:
         self.consecutive = np.zeros(n, dtype=np.int64)
         self.checksum_errors = np.zeros(n, dtype=np.int64)
         self.last_seen = np.full(n, np.nan)
+        self.second_last_seen = np.full(n, np.nan)
+        self.third_last_seen = np.full(n, np.nan)
         self.unanswered_since = np.full(n, np.nan)
         self.vin_mv = np.full(n, np.nan)
         self.temperature_c = np.full(n, np.nan)
@@ -92,6 +97,8 @@ class HealthTracker:
 
     def seen(self, index: int, now: float, in_time: bool) -> None:
         self.replies[index] += 1
+        self.third_last_seen[index] = self.second_last_seen[index]
+        self.second_last_seen[index] = self.last_seen[index]
         self.last_seen[index] = now
         self.unanswered_since[index] = np.nan
         if in_time:
@@ -129,6 +136,7 @@ class HealthTracker:
                     checksum_errors=int(self.checksum_errors[i]),
                     last_seen=float(self.last_seen[i]),
                     unanswered_since=float(self.unanswered_since[i]),
+                    third_last_seen=float(self.third_last_seen[i]),
                     voltage_mv=vin,
                     temperature_c=temp,
                     over_temperature=not math.isnan(temp) and temp >= self.max_temperature_c,

@@ -46,7 +46,10 @@ class MotorHealth:
     """One motor's status; ``temperature`` [°C] and faults need 8-byte replies.
 
     ``last_reply`` is the ``now`` [s] of the collect that brought the latest reply;
-    ``waiting_since`` the ``now`` [s] of the oldest burst sent after it, if any.
+    ``waiting_since`` the ``now`` [s] of the oldest burst sent after it, if any;
+    ``third_last_reply`` that of the collect that brought the third-latest reply, if any (a
+    motor answering three times while another's request goes unanswered proves that the
+    device side, not the host, skipped it).
     """
 
     name: str
@@ -61,6 +64,7 @@ class MotorHealth:
     temperature: int | None
     last_reply: float | None
     waiting_since: float | None
+    third_last_reply: float | None
 
 
 @dataclass(frozen=True)
@@ -106,7 +110,9 @@ class MotorTrack:
         "malformed",
         "missed",
         "replies_this_collect",
+        "second_last_reply",
         "state",
+        "third_last_reply",
         "waiting_since",
     )
 
@@ -115,6 +121,8 @@ class MotorTrack:
         self.state = ReplyDecoder(joint)  # position, velocity, torque, temperature, error
         self._decode = self.state.decode
         self.last_reply: float | None = None
+        self.second_last_reply: float | None = None
+        self.third_last_reply: float | None = None
         self.missed = 0
         self.late = 0
         self.malformed = 0
@@ -128,6 +136,8 @@ class MotorTrack:
         if not self._decode(data):
             self.malformed += 1
             return False
+        self.third_last_reply = self.second_last_reply
+        self.second_last_reply = self.last_reply
         self.last_reply = now
         self.waiting_since = None
         self.replies_this_collect += 1
@@ -160,6 +170,7 @@ class MotorTrack:
             temperature=self.state.temperature,
             last_reply=self.last_reply,
             waiting_since=self.waiting_since,
+            third_last_reply=self.third_last_reply,
         )
 
 

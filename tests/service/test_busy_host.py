@@ -159,7 +159,7 @@ def test_a_bus_that_answers_the_others_is_told_from_a_device_side_that_stopped(a
         if service.mode.value == "estop" and "lost" not in seen:
             seen["lost"] = True
             seen.update(
-                (f.joint, service.hardware.bus_answered_others_after(f.joint))
+                (f.joint, service.hardware.bus_kept_answering_others(f.joint))
                 for f in service.hardware.lost_joints()
             )
             if act == "stopped device process":
