@@ -122,22 +122,11 @@ class MitJointBus:
         return self.driver.positions
 
     def last_seen(self) -> FloatArray:
-        return np.array(
-            [-np.inf if m.last_reply is None else m.last_reply for m in self.driver.health.motors]
-        )
+        return self.driver.reply_times()[0]
 
     def silence(self) -> BusSilence:
-        health = self.driver.health
-        motors = health.motors
-
-        def times(values: list[float | None], none: float) -> FloatArray:
-            return np.array([none if t is None else t for t in values])
-
         return BusSilence(
-            times([m.last_reply for m in motors], -np.inf),
-            times([m.waiting_since for m in motors], np.nan),
-            times([m.third_last_reply for m in motors], np.nan),
-            f"bus {self.name} off" if health.bus.bus_off else None,
+            *self.driver.reply_times(), f"bus {self.name} off" if self.driver.bus_off else None
         )
 
     def close(self) -> None:
@@ -240,15 +229,12 @@ class LxJointBus:
         return self.driver.positions
 
     def last_seen(self) -> FloatArray:
-        return np.array([h.last_seen for h in self.driver.health])
+        return self.driver.reply_times()[0]
 
     def silence(self) -> BusSilence:
-        health = self.driver.health
         error = self.driver.transport_error
         return BusSilence(
-            np.array([h.last_seen for h in health]),
-            np.array([h.unanswered_since for h in health]),
-            np.array([h.third_last_seen for h in health]),
+            *self.driver.reply_times(),
             None if error is None else f"port {self.driver.url}: {error}",
         )
 

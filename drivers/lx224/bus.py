@@ -215,6 +215,14 @@ class LX224Bus:
         """Per-servo health in servo order."""
         return self._health.snapshot()
 
+    def reply_times(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Per servo, in servo order and on the caller's clock [s]: its latest reply, the
+        oldest read unanswered since and its third-latest reply (NaN: none): what
+        :attr:`health` reports, without building it, for a fault policy that reads them
+        every tick."""
+        h = self._health
+        return h.last_seen.copy(), h.unanswered_since.copy(), h.third_last_seen.copy()
+
     @property
     def stats(self) -> BusStats:
         """A copy of the bus counters."""

@@ -105,6 +105,25 @@ class MitCanDriver:
             bus=self._bus_track.snapshot(),
         )
 
+    def reply_times(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Per motor, the ``now`` [s] of the collect that brought its latest reply (-inf:
+        none yet), of its oldest burst unanswered since (NaN: none) and of its third-latest
+        reply (NaN: fewer than three): what :attr:`health` reports, without building it,
+        for a fault policy that reads them every tick."""
+        tracks = self._tracks
+        return (
+            np.array([-np.inf if t.last_reply is None else t.last_reply for t in tracks]),
+            np.array([np.nan if t.waiting_since is None else t.waiting_since for t in tracks]),
+            np.array(
+                [np.nan if t.third_last_reply is None else t.third_last_reply for t in tracks]
+            ),
+        )
+
+    @property
+    def bus_off(self) -> bool:
+        """True while the latest error frames put the bus off (:attr:`health`'s ``bus_off``)."""
+        return self._bus_track.bus_off
+
     # --- the tick --------------------------------------------------------------------
 
     def collect(self, now: float) -> None:

@@ -155,3 +155,26 @@ def test_late_replies_never_make_the_driver_talk_over_the_servo(
     np.testing.assert_allclose(
         [s.position_units for s in sim.servos], bus._map.to_units(targets_at(14, 6)), atol=1
     )
+
+
+
+def test_reply_times_are_what_the_health_reports_and_date_the_silence(
+    make_sim: MakeSim, make_bus: Callable[..., LX224Bus]
+) -> None:
+    sim = make_sim(IDS)
+    bus = make_bus(sim.port, joints_for(IDS), tick_period=PERIOD, echo=False, reply_timeout=TIMEOUT)
+    first = _tick_until(bus, lambda: all(h.replies >= 3 for h in bus.health), 0)
+    sim.inject(Silent(FAULTY))
+    mine = FAULTY - 1
+
+    def others_answered_thrice_since_the_silence() -> bool:
+        _, unanswered, third_last = bus.reply_times()
+        return bool((np.delete(third_last, mine) > unanswered[mine]).all())
+
+    _tick_until(bus, others_answered_thrice_since_the_silence, first)
+    last, unanswered, third_last = bus.reply_times()
+    health = bus.health
+    np.testing.assert_array_equal(last, [h.last_seen for h in health])
+    np.testing.assert_array_equal(unanswered, [h.unanswered_since for h in health])
+    np.testing.assert_array_equal(third_last, [h.third_last_seen for h in health])
+    assert third_last[mine] < last[mine] < unanswered[mine]

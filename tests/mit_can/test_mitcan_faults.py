@@ -58,6 +58,26 @@ def test_silent_motor_is_flagged_and_recovers(rig: RigFactory) -> None:
     assert m.responding and m.missed == TICKS and m.consecutive_silent == 0
 
 
+def test_reply_times_are_what_the_health_reports_and_date_the_silence(
+    rig: RigFactory,
+) -> None:
+    r, now = _walking(rig)
+    driver = r.legs[FAULTY_LEG].driver
+    driver.collect(now)  # the fault leaves the burst already answered as it is
+    _, waiting, _ = driver.reply_times()
+    assert np.isnan(waiting).all()
+    r.legs[FAULTY_LEG].sim.inject(2, silent=True)
+    r.run(now, TICKS)
+    last, waiting, third_last = driver.reply_times()
+    motors = driver.health.motors
+    assert last.tolist() == [m.last_reply for m in motors]
+    assert third_last.tolist() == [m.third_last_reply for m in motors]
+    assert waiting.tolist() == [m.waiting_since for m in motors]
+    assert (waiting[[0, 2]] > waiting[1]).all()  # only the latest burst is unanswered there
+    # The others answered three times after the silent motor's oldest unanswered burst.
+    assert (third_last[[0, 2]] > waiting[1]).all() and third_last[1] < waiting[1]
+
+
 def test_error_code_becomes_a_named_fault(rig: RigFactory) -> None:
     r, now = _walking(rig)
     r.legs[FAULTY_LEG].sim.inject(3, error_code=1, temperature=95)
