@@ -9,12 +9,22 @@ real MIT driver, simulated motors on python-can ``virtual`` buses.
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
+
 from mitservice import mit_quadruped
 
 from firmware_host.service import Service, walk_when_standing
 
 LATE_S = 0.06  # more than half the silence rule, less than all of it
 SILENCE_S = 0.1
+
+
+def _wait_for(condition: Callable[[], bool], timeout: float = 2.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, "the simulated motors never took the frame"
+        time.sleep(0.0005)
 
 
 def _lost_at_estop(act: str) -> dict[str, bool]:
@@ -33,10 +43,14 @@ def _lost_at_estop(act: str) -> dict[str, bool]:
             if service.mode.value == "walk" and service.t > 1.5 and "acted" not in marks:
                 marks["acted"] = service.tick
                 if act == "stall":  # this tick's knee reply comes LATE_S late, then none
+                    marks["knee frames"] = sim.motor(3).frames_accepted
                     sim.inject(3, delay=LATE_S)
                 else:
                     sim.inject(1, silent=True)
             if act == "stall" and marks.get("acted") == service.tick - 1:
+                # This tick has sent nothing yet: once the sim has taken the knee's frame
+                # of the tick before, the device side stalls right after it.
+                _wait_for(lambda: sim.motor(3).frames_accepted > marks["knee frames"])
                 for can_id in (1, 2, 3):
                     sim.inject(can_id, silent=True)
             if service.mode.value == "estop" and not lost:
