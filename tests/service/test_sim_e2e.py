@@ -104,8 +104,7 @@ def test_limits_hold_and_standup_starts_where_the_joints_are(robot: str) -> None
 
 @pytest.mark.parametrize("robot", ["hexapod", "quadruped"])
 def test_walk_down_ends_unloaded(robot: str) -> None:
-    description = shipped(robot)
-    run = run_sim(description, duration=3.0, script=walk_when_standing(description.default_gait))
+    run = _walk(robot)
     order = [m for _, m in run.modes]
     assert order[:4] == ["init", "standup", "stand", "walk"]
     assert order[4:] == ["stopping", "stand", "rest"]
