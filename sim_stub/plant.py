@@ -130,7 +130,7 @@ class KinematicPlant:
         self._x = self._y = self._yaw = 0.0
         self._z = self._roll = self._pitch = 0.0
         self._speed = 0.0
-        self._last_feet: FloatArray | None = None
+        self._last_feet: list[Foot] | None = None
         self._support = tuple(True for _ in legs)
 
     @property
@@ -152,55 +152,91 @@ class KinematicPlant:
         return False
 
     def step(self, dt: float, joint_positions: FloatArray) -> BodyState:
-        feet = np.array([foot_position(leg, joint_positions) for leg in self._legs])
-        lowest = feet[:, 2].min()
-        stance = feet[:, 2] <= lowest + self._tol
+        feet = [foot_position(leg, joint_positions) for leg in self._legs]
+        lowest = min(z for _, _, z in feet)
+        stance = tuple(z <= lowest + self._tol for _, _, z in feet)
         self._move_in_plane(dt, feet, stance)
         self._rest_on_terrain(feet, stance)
         self._last_feet = feet
-        self._support = tuple(bool(s) for s in stance)
+        self._support = stance
         return self.state
 
-    def _move_in_plane(self, dt: float, feet: FloatArray, stance: FloatArray) -> None:
+    # The two fits below are 3-unknown least squares over a handful of feet, solved from
+    # their normal equations in plain floats: numpy's lstsq and matrix_rank took ~1 ms of
+    # each plant step, holding the GIL that a dozen device threads in the world need.
+
+    def _move_in_plane(self, dt: float, feet: list[Foot], stance: tuple[bool, ...]) -> None:
         """Rigid planar motion (vx, vy, ω) that keeps the stance feet still on the ground."""
         if self._last_feet is None or dt <= 0.0:
             return
-        moved = feet[stance, :2] - self._last_feet[stance, :2]
-        where = feet[stance, :2]
+        pairs = [
+            (now, before)
+            for now, before, down in zip(feet, self._last_feet, stance, strict=True)
+            if down
+        ]
         # A stance foot moving by d in the body frame means the body moved by −d:
-        # d = −(v·dt + ω·dt × p). Least squares for (vx, vy, ω)·dt.
-        rows = []
-        rhs = []
-        for (px, py), (dx, dy) in zip(where, moved, strict=True):
-            rows += [[1.0, 0.0, -py], [0.0, 1.0, px]]
-            rhs += [-dx, -dy]
-        if len(rows) < 4:
-            (vx_dt, vy_dt), w_dt = -moved.mean(axis=0), 0.0
-        else:
-            sol, *_ = np.linalg.lstsq(np.array(rows), np.array(rhs), rcond=None)
-            vx_dt, vy_dt, w_dt = (float(v) for v in sol)
+        # d = −(v·dt + ω·dt × p), i.e. rows [1, 0, −py]·u = −dx and [0, 1, px]·u = −dy
+        # for u = (vx, vy, ω)·dt.
+        n = len(pairs)
+        rx = -sum(p[0] - b[0] for p, b in pairs)
+        ry = -sum(p[1] - b[1] for p, b in pairs)
+        sx = sum(p[0] for p, _ in pairs)
+        sy = sum(p[1] for p, _ in pairs)
+        srr = sum(p[0] * p[0] + p[1] * p[1] for p, _ in pairs)
+        rw = sum(p[1] * (p[0] - b[0]) - p[0] * (p[1] - b[1]) for p, b in pairs)
+        solution = _solve3(((n, 0.0, -sy), (0.0, n, sx), (-sy, sx, srr)), (rx, ry, rw))
+        # One stance foot (or all at one point) fixes no turn: the mean translation.
+        vx_dt, vy_dt, w_dt = (rx / n, ry / n, 0.0) if solution is None else solution
         c, s = math.cos(self._yaw), math.sin(self._yaw)
         self._x += c * vx_dt - s * vy_dt
         self._y += s * vx_dt + c * vy_dt
         self._yaw = math.remainder(self._yaw + w_dt, math.tau)
         self._speed = vx_dt / dt
 
-    def _rest_on_terrain(self, feet: FloatArray, stance: FloatArray) -> None:
+    def _rest_on_terrain(self, feet: list[Foot], stance: tuple[bool, ...]) -> None:
         """Body z, pitch, roll putting the stance feet on the ground (small-angle fit)."""
         c, s = math.cos(self._yaw), math.sin(self._yaw)
-        ground = np.array(
-            [self._terrain.height(self._x + c * fx - s * fy) for fx, fy, _ in feet[stance]]
-        )
-        px, py, pz = feet[stance].T
+        down = [f for f, d in zip(feet, stance, strict=True) if d]
         # world z of a body point ≈ z + pz − tan(pitch)·px + tan(roll)·py (pitch > 0: nose
         # down); fitting tangents makes a uniform slope come out at its exact angle.
-        a = np.column_stack([np.ones_like(px), -px, py])
-        b = ground - pz
-        if np.linalg.matrix_rank(a) == 3:
-            z, tan_pitch, tan_roll = np.linalg.lstsq(a, b, rcond=None)[0]
+        rows = [(1.0, -px, py) for px, py, _ in down]
+        b = [self._terrain.height(self._x + c * px - s * py) - pz for px, py, pz in down]
+        s1, sx, sy = (sum(r[i] for r in rows) for i in range(3))
+        sxx = sum(r[1] * r[1] for r in rows)
+        sxy = sum(r[1] * r[2] for r in rows)
+        syy = sum(r[2] * r[2] for r in rows)
+        rhs = (sum(b), sum(r[1] * v for r, v in zip(rows, b, strict=True)),
+               sum(r[2] * v for r, v in zip(rows, b, strict=True)))
+        solution = _solve3(((s1, sx, sy), (sx, sxx, sxy), (sy, sxy, syy)), rhs)
+        if solution is not None:
+            z, tan_pitch, tan_roll = solution
             pitch, roll = math.atan(tan_pitch), math.atan(tan_roll)
         else:
-            # Two feet (trot, gallop) or one: keep the angles the line does not fix.
+            # Two feet (trot, gallop) or one, or feet in a line: keep the angles the line
+            # does not fix.
             pitch, roll = self._pitch, self._roll
-            z = float(np.mean(b + px * math.tan(pitch) - py * math.tan(roll)))
+            z = sum(v + px * math.tan(pitch) - py * math.tan(roll)
+                    for v, (px, py, _) in zip(b, down, strict=True)) / len(down)
         self._z, self._pitch, self._roll = float(z), float(pitch), float(roll)
+
+
+Foot = tuple[float, float, float]
+_SINGULAR = 1e-12  # |det| of a normal matrix below this (relative to its scale): no solution
+
+
+def _solve3(
+    m: tuple[tuple[float, float, float], ...], v: tuple[float, float, float]
+) -> tuple[float, float, float] | None:
+    """x with m·x = v for a symmetric 3×3 ``m`` (Cramer's rule), None if ``m`` is singular."""
+    (a, b, c), (_, e, f), (_, _, i) = m
+    cof0, cof1, cof2 = e * i - f * f, c * f - b * i, b * f - c * e
+    det = a * cof0 + b * cof1 + c * cof2
+    scale = max(abs(a), abs(e), abs(i)) ** 3
+    if scale == 0.0 or abs(det) <= _SINGULAR * scale:
+        return None
+    x, y, z = v
+    return (
+        (cof0 * x + cof1 * y + cof2 * z) / det,
+        (cof1 * x + (a * i - c * c) * y + (b * c - a * f) * z) / det,
+        (cof2 * x + (b * c - a * f) * y + (a * e - b * b) * z) / det,
+    )
