@@ -7,6 +7,7 @@ work at the same rates in the same run (the machine's own floor).
 
     python benchmarks/bench_service.py            # 60 s per row
     python benchmarks/bench_service.py --quick    # 2 s per row, 250 Hz only
+    python benchmarks/bench_service.py --rows zenoh --duration 20   # only the +zenoh rows
 """
 
 from __future__ import annotations
@@ -75,38 +76,52 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--quick", action="store_true", help="2 s per row instead of 60 s, 250 Hz only"
     )
+    parser.add_argument(
+        "--rows",
+        metavar="TEXT",
+        help="run only the rows whose name contains TEXT (e.g. zenoh, record, sim, bare)",
+    )
+    parser.add_argument("--duration", type=float, help="seconds per row (default 60, quick 2)")
     args = parser.parse_args(argv)
-    duration = 2.0 if args.quick else 60.0
+    duration = args.duration or (2.0 if args.quick else 60.0)
     rates = (250.0,) if args.quick else RATES_HZ
     record_rates = (250.0,) if args.quick else (250.0, 500.0)
     logging.getLogger("can.interfaces.socketcand").setLevel(logging.ERROR)
+    def chosen(name: str) -> bool:
+        return args.rows is None or args.rows in name
+
     rows: list[tuple[str, float, LoopSnapshot]] = []
     faults = []
     for hz in rates:
-        rows.append(("bare loop", hz, measure_floor(hz, duration)))
+        if chosen("bare loop"):
+            rows.append(("bare loop", hz, measure_floor(hz, duration)))
+    floor_rows = len(rows)
     for robot in ("hexapod", "quadruped"):
         for hz in rates:
-            snapshot, fault = measure_service(robot, hz, duration)
-            rows.append((f"{robot} sim", hz, snapshot))
-            faults.append(f"{robot} {hz:g} Hz: faults {fault}")
+            if chosen(f"{robot} sim"):
+                snapshot, fault = measure_service(robot, hz, duration)
+                rows.append((f"{robot} sim", hz, snapshot))
+                faults.append(f"{robot} {hz:g} Hz: faults {fault}")
     with tempfile.TemporaryDirectory() as scratch:
         for robot in ("hexapod", "quadruped"):
             for hz in record_rates:
-                snapshot, fault = measure_service(
-                    robot, hz, duration / 2, record=Path(scratch) / f"{robot}{hz:g}.mcap"
-                )
-                rows.append((f"{robot} +record", hz, snapshot))
-                faults.append(f"{robot} {hz:g} Hz recording: faults {fault}")
-            snapshot, fault = measure_service(robot, 250.0, duration / 2, network=True)
-            rows.append((f"{robot} +zenoh", 250.0, snapshot))
-            faults.append(f"{robot} 250 Hz telemetry on: faults {fault}")
+                if chosen(f"{robot} +record"):
+                    snapshot, fault = measure_service(
+                        robot, hz, duration / 2, record=Path(scratch) / f"{robot}{hz:g}.mcap"
+                    )
+                    rows.append((f"{robot} +record", hz, snapshot))
+                    faults.append(f"{robot} {hz:g} Hz recording: faults {fault}")
+            if chosen(f"{robot} +zenoh"):
+                snapshot, fault = measure_service(robot, 250.0, duration / 2, network=True)
+                rows.append((f"{robot} +zenoh", 250.0, snapshot))
+                faults.append(f"{robot} 250 Hz telemetry on: faults {fault}")
     print(
         f"gaitd sim loop, {duration:g} s per row (stand-up, walk, walk-down); "
         "lateness = wake − deadline"
     )
     print(table(rows))
     print("work time (wake to end of tick) p50 / p99 / max µs:")
-    for name, hz, s in rows[len(rates) :]:
+    for name, hz, s in rows[floor_rows:]:
         print(
             f"  {name:<14} {hz:5.0f} Hz  {s.work_p50_us:7.0f} {s.work_p99_us:7.0f} "
             f"{s.work_max_us:8.0f}"
