@@ -256,6 +256,32 @@ def test_reply_decoder_gives_the_reference_values(
 
 
 @settings(deadline=None)  # per-example wall time is no property; the bytes are
+@given(
+    joint=joints(),
+    before=st.lists(st.integers(0, 65535), min_size=1, max_size=8),
+    first=st.integers(0, 65535),
+)
+def test_after_forget_position_the_next_reply_is_taken_as_it_is(
+    joint: MotorJoint, before: list[int], first: int
+) -> None:
+    """Unwrapping restarts: whatever the codes before (wrapped any number of times), the
+    first reply after ``forget_position`` decodes as it would on a new decoder."""
+
+    def frame(p: int) -> bytes:
+        return bytes((joint.can_id, p >> 8, p & 0xFF, 0x80, 0x08, 0x00, 30, 0))[
+            : joint.reply_length
+        ]
+
+    used, fresh = ReplyDecoder(joint), ReplyDecoder(joint)
+    for p in before:
+        assert used.decode(frame(p))
+    used.forget_position()
+    assert math.isnan(used.position)
+    assert used.decode(frame(first)) and fresh.decode(frame(first))
+    assert used.position == fresh.position
+
+
+@settings(deadline=None)  # per-example wall time is no property; the bytes are
 @given(joint=joints(), length=st.integers(0, 12))
 def test_a_reply_of_the_wrong_length_is_refused_and_changes_nothing(
     joint: MotorJoint, length: int
