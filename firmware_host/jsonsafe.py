@@ -8,6 +8,7 @@ gaitd means "not measured" (a joint that has not answered yet), so it is written
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from collections.abc import Callable, Iterable, Mapping
@@ -37,7 +38,14 @@ def dumps(obj: Any, default: Callable[[Any], Any]) -> str:
     """Compact strict JSON of ``obj``; ``default`` turns other types into JSON ones, and a
     non-finite number anywhere is written as ``null``."""
     try:
-        return json.dumps(obj, separators=(",", ":"), allow_nan=False, default=default)
+        return _strict(default).encode(obj)
     except ValueError:  # a NaN somewhere: rare (a bad command, a NaN measurement)
         plain = json.loads(json.dumps(obj, default=default))
         return json.dumps(finite(plain), separators=(",", ":"), allow_nan=False)
+
+
+@functools.cache
+def _strict(default: Callable[[Any], Any]) -> json.JSONEncoder:
+    """The encoder :func:`dumps` uses with ``default``, built once: ``json.dumps`` with
+    options builds a new one per call, a tenth of a small payload's time."""
+    return json.JSONEncoder(separators=(",", ":"), allow_nan=False, default=default)

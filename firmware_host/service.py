@@ -186,35 +186,36 @@ class Service:
     def _record(self, timing: TickTiming, safe: np.ndarray, with_legs: bool) -> TickRecord:
         """What this tick did, for the links and the recorder (docs/design.md §2 step 6);
         the leg states only ``with_legs``."""
-        loco, hardware = self.locomotion, self.hardware
+        hardware, ran = self.hardware, self._ran
         pose = hardware.pose()
+        # Positional, in the order of TickRecord's fields: keywords would triple the time.
         return TickRecord(
-            layout=self.layout,
-            tick=self.tick,
-            t=self.t,
-            dt=timing.dt_s,
-            lateness_us=timing.lateness_ns / 1e3,
-            mode=self.mode.value,
-            command=self._ran or self._standing,
-            stepped=self._ran is not None,
-            attitude=hardware.attitude(),
-            target=safe,
-            measured=hardware.positions,
-            legs=LegStates(
-                loco.gait,
-                loco.phase[0],
-                loco.amplitude[0],
-                loco.offset[0],
-                loco.feed[0],
-                loco.support[0],
-                loco.duty,
-            )
-            if with_legs
-            else None,
-            pose=None
-            if pose is None
-            else (pose.x, pose.y, pose.z, pose.roll, pose.pitch, pose.yaw),
-            faults=self._active_faults(),
+            self.layout,
+            self.tick,
+            self.t,
+            timing.dt_s,
+            timing.lateness_ns / 1e3,
+            self.mode.value,
+            ran or self._standing,
+            ran is not None,
+            hardware.attitude(),
+            safe,
+            hardware.positions,
+            self._leg_states() if with_legs else None,
+            None if pose is None else (pose.x, pose.y, pose.z, pose.roll, pose.pitch, pose.yaw),
+            self._active_faults(),
+        )
+
+    def _leg_states(self) -> LegStates:
+        loco = self.locomotion
+        return LegStates(
+            loco.gait,
+            loco.phase[0],
+            loco.amplitude[0],
+            loco.offset[0],
+            loco.feed[0],
+            loco.support[0],
+            loco.duty,
         )
 
     def _tick_command(self) -> GaitCommand:

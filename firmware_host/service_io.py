@@ -65,6 +65,9 @@ class ServiceLinks:
         self._recorded: object = None
         self._recorded_stepped = False
         self._recorded_fields: Payload = {}
+        # The status payload and what it was built from, rebuilt only when that changes.
+        self._status_of: tuple[object, object, object] = (None, None, None)
+        self._status: Payload = {}
 
     # ------------------------------------------------------------------ step 2
     def poll_commands(self) -> list[PendingCommand]:
@@ -91,7 +94,7 @@ class ServiceLinks:
         if self.recorder is not None:
             return True
         link = self.link
-        return link is not None and link.due(LEG_STREAM, now)
+        return link is not None and link.any_due(now) and link.due(LEG_STREAM, now)
 
     def publish(
         self, record: TickRecord, now: float, loop: LoopStats, overruns_total: int
@@ -100,15 +103,26 @@ class ServiceLinks:
         ``now`` [s] monotonic wake time; ``loop`` the loop's statistics (for ``loop``)."""
         link = self.link
         if link is not None:
-            for stream, payload in TICK_STREAMS.items():
-                if link.due(stream, now):
-                    link.publish(stream, payload(record), now)
-            if link.due("loop", now):
-                link.publish("loop", loop_payload(record.tick, loop.snapshot(), overruns_total),
-                             now)
-            link.status(status_payload(record.mode, record.command, record.faults), now)
+            if link.any_due(now):
+                for stream, payload in TICK_STREAMS.items():
+                    if link.due(stream, now):
+                        link.publish(stream, payload(record), now)
+                if link.due("loop", now):
+                    snapshot = loop.snapshot()
+                    link.publish("loop", loop_payload(record.tick, snapshot, overruns_total), now)
+            link.status(self._status_payload(record), now)
         if self.recorder is not None:
             self._record(self.recorder, record)
+
+    def _status_payload(self, record: TickRecord) -> Payload:
+        """The status of ``record``: the last one while its mode, command (the same object)
+        and faults are (a status changes a few times a run, and is sent every tick)."""
+        mode, command, faults = record.mode, record.command, record.faults
+        last_mode, last_command, last_faults = self._status_of
+        if mode != last_mode or command is not last_command or faults != last_faults:
+            self._status_of = (mode, command, faults)
+            self._status = status_payload(mode, command, faults)
+        return self._status
 
     def _record(self, recorder: Recorder, record: TickRecord) -> None:
         if record.command is not self._recorded or record.stepped != self._recorded_stepped:

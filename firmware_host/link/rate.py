@@ -71,6 +71,14 @@ class PeriodGate:
             self._next = now
         return now >= self._next - self._early
 
+    @property
+    def next_due(self) -> float:
+        """The earliest time (s) at which :meth:`due` is True: -inf before the first event,
+        inf for a gate that never opens."""
+        if self.rate <= 0:
+            return math.inf
+        return -math.inf if self._next is None else self._next - self._early
+
     def take(self, now: float) -> bool:
         """Let the event at ``now`` (s) pass if due, and schedule the next one."""
         if not self.due(now):

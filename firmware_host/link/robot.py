@@ -122,6 +122,7 @@ class RobotLink:
         self._bucket = TokenBucket(config.command_rate, config.command_burst)
         self._lease = CommandLease()
         self._gates = {s: PeriodGate(config.telemetry_hz.get(s, 0.0)) for s in STREAMS}
+        self._next_due = min(g.next_due for g in self._gates.values())
         self._pending: list[LinkQuery] = []
         self._last_status: Mapping[str, Any] | None = None
         self._next_status = 0.0
@@ -257,6 +258,11 @@ class RobotLink:
         """Whether :meth:`publish` of ``stream`` at ``now`` (s) would send: skip building it."""
         return self._gate(stream).due(now)
 
+    def any_due(self, now: float) -> bool:
+        """Whether any telemetry stream is :meth:`due` at ``now`` (s): one comparison, so
+        that a tick between a stream's periods asks no stream (most ticks at 250 Hz)."""
+        return now >= self._next_due
+
     def publish(self, stream: str, payload: Mapping[str, Any], now: float) -> bool:
         """Put ``payload`` on ``telemetry/<stream>`` if its rate allows at ``now`` (s).
 
@@ -264,6 +270,7 @@ class RobotLink:
         """
         if not self._gate(stream).take(now):
             return False
+        self._next_due = min(g.next_due for g in self._gates.values())
         return self._put(self._telemetry[stream], encode_json(payload))
 
     def _gate(self, stream: str) -> PeriodGate:
