@@ -186,9 +186,9 @@ class Service:
     def _record(self, timing: TickTiming, safe: np.ndarray, with_legs: bool) -> TickRecord:
         """What this tick did, for the links and the recorder (docs/design.md §2 step 6);
         the leg states only ``with_legs``."""
-        hardware, ran = self.hardware, self._ran
+        hardware, loco, ran = self.hardware, self.locomotion, self._ran
         pose = hardware.pose()
-        # Positional, in the order of TickRecord's fields: keywords would triple the time.
+        # Positional, in the order of the fields: keywords would triple the time.
         return TickRecord(
             self.layout,
             self.tick,
@@ -201,21 +201,19 @@ class Service:
             hardware.attitude(),
             safe,
             hardware.positions,
-            self._leg_states() if with_legs else None,
+            LegStates(
+                loco.gait,
+                loco.phase[0],
+                loco.amplitude[0],
+                loco.offset[0],
+                loco.feed[0],
+                loco.support[0],
+                loco.duty,
+            )
+            if with_legs
+            else None,
             None if pose is None else (pose.x, pose.y, pose.z, pose.roll, pose.pitch, pose.yaw),
             self._active_faults(),
-        )
-
-    def _leg_states(self) -> LegStates:
-        loco = self.locomotion
-        return LegStates(
-            loco.gait,
-            loco.phase[0],
-            loco.amplitude[0],
-            loco.offset[0],
-            loco.feed[0],
-            loco.support[0],
-            loco.duty,
         )
 
     def _tick_command(self) -> GaitCommand:
