@@ -13,9 +13,10 @@ pytestmark = pytest.mark.slow  # end-to-end: real processes, seconds of walking
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def test_bench_can_imu_quick_prints_its_table() -> None:
+def _quick(bench: str) -> str:
+    """Run ``benchmarks/<bench> --quick``; what it printed, once it exited 0."""
     result = subprocess.run(
-        [sys.executable, str(ROOT / "benchmarks" / "bench_can_imu.py"), "--quick"],
+        [sys.executable, str(ROOT / "benchmarks" / bench), "--quick"],
         capture_output=True,
         text=True,
         timeout=120,
@@ -23,7 +24,11 @@ def test_bench_can_imu_quick_prints_its_table() -> None:
         cwd=ROOT,
     )
     assert result.returncode == 0, result.stderr
-    out = result.stdout
+    return result.stdout
+
+
+def test_bench_can_imu_quick_prints_its_table() -> None:
+    out = _quick("bench_can_imu.py")
     for row in (
         "burst, CPU (collect + send)",
         "python-can virtual bus alone",
@@ -36,15 +41,7 @@ def test_bench_can_imu_quick_prints_its_table() -> None:
 
 
 def test_bench_codec_quick_prints_its_table() -> None:
-    result = subprocess.run(
-        [sys.executable, str(ROOT / "benchmarks" / "bench_codec.py"), "--quick"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-        cwd=ROOT,
-    )
-    assert result.returncode == 0, result.stderr
+    out = _quick("bench_codec.py")
     for row in (
         "MIT command encode (driver)",
         "MIT reply decode (driver)",
@@ -52,5 +49,5 @@ def test_bench_codec_quick_prints_its_table() -> None:
         "LX MOVE_TIME_WRITE batch (driver)",
         "LX POS_READ reply decode",
     ):
-        assert row in result.stdout
-    assert "frames/s" in result.stdout and "/wire" in result.stdout
+        assert row in out
+    assert "frames/s" in out and "/wire" in out
