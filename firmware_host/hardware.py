@@ -242,10 +242,10 @@ class Hardware:
         A device side serves its bus's requests in the order they were sent, and each round
         of requests (a tick on CAN, a position sweep on LX-224HV) asks every joint in the
         same order, so between a neighbour's replies to two rounds it answers ``joint``'s
-        request of the later round. A starved device that answers
-        its backlog late, even stalling in the middle of a tick's requests, gives a
-        neighbour at most one reply more than ``joint``; three leave no doubt. Comparing
-        reply *times* with the request's is not enough: a late reply answers an old request.
+        request of the later round. A starved device that answers its backlog late, even
+        stalling in the middle of a tick's requests, gives a neighbour at most one reply
+        more than ``joint``; three leave no doubt. Comparing reply *times* with the
+        request's is not enough: a late reply answers an old request.
         """
         for bus in self.buses:
             if joint not in bus.joint_names:
