@@ -139,9 +139,19 @@ class MitJointBus:
             self._can.shutdown()
 
 
-def _open_can(bus: BusDescription) -> can.BusABC:
+def open_can(bus: BusDescription) -> can.BusABC:
+    """The python-can bus the service drives ``bus`` through.
+
+    Over socketcand every CAN frame is a small TCP write. With Nagle's algorithm on
+    (python-can's default) a frame waits for the acknowledgement of the one before, which
+    a peer delaying its ACKs holds back 40 ms or more: a whole bus goes quiet with the
+    loop on time. So ``tcp_tune`` (TCP_NODELAY, TCP_QUICKACK) is on unless the description
+    says otherwise.
+    """
     kwargs: dict[str, Any] = dict(bus.options)
-    if bus.interface != "socketcand":
+    if bus.interface == "socketcand":
+        kwargs.setdefault("tcp_tune", True)
+    else:
         kwargs.setdefault("bitrate", bus.bitrate)
     try:
         return can.Bus(interface=bus.interface, channel=bus.channel, **kwargs)
@@ -162,7 +172,7 @@ def open_hardware(description: RobotDescription, pose_source: PoseSource | None 
         for bus in description.buses:
             joints = [(i, j) for i, j in enumerate(description.joints) if j.bus == bus.name]
             if bus.type == "mit_can":
-                can_bus = _open_can(bus)
+                can_bus = open_can(bus)
                 try:
                     opened.append(MitJointBus(bus, joints, can_bus))
                 except BaseException:
