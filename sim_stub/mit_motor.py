@@ -20,8 +20,9 @@ with ENOBUFS and which can go down, as socketcan does.
 
 Two ways to run: call :meth:`SimMitMotors.step` from your own loop (deterministic tests, a
 plant), or :meth:`SimMitMotors.start` a serving thread on the monotonic clock and
-:meth:`SimMitMotors.close` it. A plant that owns the dynamics calls :meth:`~SimMitMotors.serve`
-only, reads :meth:`SimMotor.torque` and sets ``position`` / ``velocity`` under ``sim.lock``.
+:meth:`SimMitMotors.close` it. A plant that owns the dynamics (the physics twin: the motor
+*is* its joint) builds the motors with ``dynamics=False``, reads each motor's
+:attr:`SimMotor.applied` command and sets ``position`` / ``velocity`` under ``sim.lock``.
 
 Not modelled: wire time and arbitration (the virtual bus delivers at once), gravity and
 load, friction other than viscous, the current loop, heating (temperature is a number you
@@ -119,11 +120,15 @@ class SimMotor:
         self.last_frame: float | None = None
         self.deaf_until = -math.inf
 
+    @property
+    def applied(self) -> MitCommand:
+        """The command the firmware's control law runs on now: the stored one in motor
+        mode, all zeros (no torque) outside it."""
+        return self.command if self.in_motor_mode else _IDLE
+
     def torque(self) -> float:
         """Output torque [N·m] the firmware applies now (zero outside motor mode)."""
-        c = self.command
-        if not self.in_motor_mode:
-            return 0.0
+        c = self.applied
         tau = c.kp * (c.position - self.position) + c.kd * (c.velocity - self.velocity) + c.torque
         return min(max(tau, -self.limits.t_max), self.limits.t_max)
 
@@ -185,9 +190,11 @@ class SimMotor:
 
 class SimMitMotors:
     """The motors of one bus. ``bus`` is the sim's own python-can bus (the caller owns it);
-    ``master_id`` is the CAN_MASTER the replies go to."""
+    ``master_id`` is the CAN_MASTER the replies go to. ``dynamics``: integrate each motor's
+    joint as a free inertia; ``False`` when a plant moves the joints (module docstring)."""
 
-    def __init__(self, bus: can.BusABC, motors: Sequence[SimMotorSpec], master_id: int = 0) -> None:
+    def __init__(self, bus: can.BusABC, motors: Sequence[SimMotorSpec], master_id: int = 0,
+                 *, dynamics: bool = True) -> None:
         ids = [m.can_id for m in motors]
         if len(set(ids)) != len(ids):
             raise ValueError(f"duplicate sim motor CAN IDs {sorted(ids)}")
@@ -195,6 +202,7 @@ class SimMitMotors:
         self._bus = bus
         self._master_id = master_id
         self._motors = {m.can_id: SimMotor(m) for m in motors}
+        self._dynamics = dynamics
         self._pending: list[tuple[float, int, bytes]] = []  # (due, seq, reply) by due
         self._seq = 0
         self._t: float | None = None
@@ -224,13 +232,15 @@ class SimMitMotors:
             self.serve(now)
 
     def advance(self, now: float) -> None:
-        """Integrate every motor's dynamics up to ``now`` [s]."""
+        """Integrate every motor's dynamics up to ``now`` [s] (with ``dynamics``; the
+        watchdogs run either way)."""
         with self.lock:
             dt = 0.0 if self._t is None else now - self._t
             self._t = now
             for m in self._motors.values():
                 m.check_watchdog(now)
-                m.advance(dt)
+                if self._dynamics:
+                    m.advance(dt)
 
     def serve(self, now: float) -> None:
         """Answer every frame waiting on the bus and send the replies that are due."""

@@ -42,6 +42,20 @@ class BodyState:
     support: tuple[bool, ...]  # per leg, in the plant's leg order
 
 
+@dataclass(frozen=True)
+class JointDrives:
+    """What each joint's motor applies, over the joint vector: the MIT control law
+    τ = kp·(position − q) + kd·(velocity − q̇) + torque (docs/ref/mit-can.md §1), in joint
+    units [rad, rad/s, N·m/rad, N·m·s/rad, N·m]. A joint whose motor applies no torque has
+    zeros in all five."""
+
+    position: FloatArray
+    velocity: FloatArray
+    kp: FloatArray
+    kd: FloatArray
+    torque: FloatArray
+
+
 class Plant(Protocol):
     """What the simulation needs from a body model, kinematic or physical."""
 
@@ -56,6 +70,25 @@ class Plant(Protocol):
     def fell(self) -> bool:
         """True once the body has fallen (latched); the rule is the plant's own."""
         ...
+
+
+class DrivenPlant(Plant, Protocol):
+    """A plant whose joints are the motors (the physics twin under MIT motors): it runs
+    each motor's law on its joint, and the motors read their joints back."""
+
+    def place(self, joint_positions: FloatArray) -> None:
+        """Set the body down at rest in the pose ``joint_positions`` [rad], once."""
+        ...
+
+    def drive(self, dt: float, drives: JointDrives) -> BodyState:
+        """Advance by ``dt`` [s] with the joints under ``drives``."""
+        ...
+
+    @property
+    def joint_positions(self) -> FloatArray: ...
+
+    @property
+    def joint_velocities(self) -> FloatArray: ...
 
 
 @dataclass(frozen=True)

@@ -2,12 +2,16 @@
 
 :class:`SimWorld` builds, from a :class:`WorldSpec`, LX-224HV buses on ptys, MIT motors on
 in-process ``virtual`` CAN channels served to other processes by a socketcand server on
-127.0.0.1, and an IMU on a pty; a plant thread reads where the joints are, moves the body
-(``plant`` "kinematic": :class:`~sim_stub.plant.KinematicPlant`; "mujoco": the physics
-twin, :class:`~sim_stub.twin.plant.TwinPlant`, whose actuators take the joint positions as
-targets) and feeds its attitude to the IMU. Given a socket, the plant thread also sends
-the trunk's true pose after every step on that side channel (:mod:`sim_stub.pose`): the
-ground truth a recording may carry, which no simulated device reveals.
+127.0.0.1, and an IMU on a pty; a plant thread moves the body and feeds its attitude to
+the IMU. With ``plant`` "kinematic" (:class:`~sim_stub.plant.KinematicPlant`) it reads
+where the devices hold the joints. With "mujoco" (the physics twin,
+:class:`~sim_stub.twin.plant.TwinPlant`) servos' positions become the twin's targets, and
+MIT motors are the twin's joints: each plant step runs the command every motor holds on
+its joint in the twin and hands the joint's angle and speed back to the motor, which
+reports them (so a driver feels the load, as on the robot). Given a socket, the plant
+thread also sends the trunk's true pose after every step on that side channel
+(:mod:`sim_stub.pose`): the ground truth a recording may carry, which no simulated device
+reveals.
 
 :func:`serve_world` runs a world in a separate process (``gaitd sim`` does this, so the
 simulators never compete with the control loop for the GIL) and answers requests on a
@@ -25,7 +29,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import can
 import numpy as np
@@ -37,7 +41,7 @@ from sim_stub.geometry import Body, LegJoints, PdJoint, Servo, build_legs
 from sim_stub.imu import SimImu
 from sim_stub.lx224_bus import SimServoBus
 from sim_stub.mit_motor import SimMitMotors, SimMotorSpec
-from sim_stub.plant import BodyState, KinematicPlant, Plant
+from sim_stub.plant import BodyState, DrivenPlant, JointDrives, KinematicPlant, Plant
 from sim_stub.pose import PosePublisher
 from sim_stub.socketcand import HOST, SocketcandServer
 from sim_stub.terrain import terrain_named
@@ -100,6 +104,10 @@ class SimWorld:
         self._server: SocketcandServer | None = None
         self._imu: SimImu | None = None
         self._plant = _plant(spec, n)
+        # MIT motors are the twin's joints (module docstring); servos only set its targets.
+        has_mit = any(b.type == "mit_can" for b in spec.buses)
+        self._driven = cast(DrivenPlant, self._plant) if spec.plant == "mujoco" and has_mit \
+            else None
         self._poses = PosePublisher(pose_out) if pose_out is not None else None
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -135,7 +143,8 @@ class SimWorld:
                     )
                     for j in bus.joints
                 ]
-                self._mit[bus.name] = (vbus, SimMitMotors(vbus, specs), channel)
+                motors = SimMitMotors(vbus, specs, dynamics=self.spec.plant == "kinematic")
+                self._mit[bus.name] = (vbus, motors, channel)
         if self._mit:
             self._server = SocketcandServer({name: ch for name, (_, _, ch) in self._mit.items()})
         if self.spec.imu_protocol is not None:
@@ -232,18 +241,55 @@ class SimWorld:
     def _run_plant(self) -> None:
         period = 1.0 / self.spec.plant_rate_hz
         last = time.monotonic()
+        driven = self._driven
+        if driven is not None:
+            driven.place(self.joint_positions())
         for step in itertools.count():
             if self._stop.wait(period):
                 return
             now = time.monotonic()
-            q = self.joint_positions()
             with self._lock:
-                body = self._plant.step(now - last, q)
+                if driven is not None:
+                    body = driven.drive(now - last, self._motor_drives())
+                    self._feel_joints(driven)
+                    q = self.joint_positions()
+                else:
+                    q = self.joint_positions()
+                    body = self._plant.step(now - last, q)
                 if step % self.spec.history_every == 0:
                     self.history.append((now, tuple(float(v) for v in q), body))
             if self._poses is not None:
                 self._poses.publish(now, body, self._plant.fell)
             last = now
+
+    def _motor_drives(self) -> JointDrives:
+        """The control law every MIT motor runs now, in joint units."""
+        n = self._n
+        p, v, kp, kd, tau = (np.zeros(n) for _ in range(5))
+        for bus in self.spec.buses:
+            if bus.type != "mit_can":
+                continue
+            _, motors, _ = self._mit[bus.name]
+            with motors.lock:
+                for j in bus.joints:
+                    c = motors.motor(j.device_id).applied
+                    p[j.index] = j.zero_offset + j.sign * c.position
+                    v[j.index], tau[j.index] = j.sign * c.velocity, j.sign * c.torque
+                    kp[j.index], kd[j.index] = c.kp, c.kd
+        return JointDrives(p, v, kp, kd, tau)
+
+    def _feel_joints(self, plant: DrivenPlant) -> None:
+        """Hand each MIT motor its joint's angle and speed in ``plant`` (its encoder)."""
+        q, qd = plant.joint_positions, plant.joint_velocities
+        for bus in self.spec.buses:
+            if bus.type != "mit_can":
+                continue
+            _, motors, _ = self._mit[bus.name]
+            with motors.lock:
+                for j in bus.joints:
+                    m = motors.motor(j.device_id)
+                    m.position = j.sign * (float(q[j.index]) - j.zero_offset)
+                    m.velocity = j.sign * float(qd[j.index])
 
     def push(self, velocity: tuple[float, float, float]) -> None:
         """Push the body: add ``velocity`` (vx, vy, vz) [m/s, world frame] to its trunk

@@ -1,18 +1,25 @@
 """The physics twin as the simulation's plant (:class:`sim_stub.plant.Plant`).
 
-:class:`TwinPlant` takes the joint vector the devices hold, makes it the actuators'
-position targets, and advances the MuJoCo model by the elapsed time in whole 2 ms steps
-(the remainder carries over to the next call, so physics time tracks the caller's time
-exactly). Between two calls the targets ramp linearly from the last joint vector to the new one,
-as the devices moved. The first call sets the robot down on the ground in the pose it is
-handed.
+:class:`TwinPlant` advances the MuJoCo model by the elapsed time in whole 2 ms steps (the
+remainder carries over to the next call, so physics time tracks the caller's time
+exactly), driven one of two ways:
+
+- :meth:`~TwinPlant.drive` (MIT motors): each motor *is* its joint. The twin's PD
+  actuator runs the motor's own law on the twin's joint, with the gains, targets and
+  feed-forward torque of the command the motor holds (:class:`sim_stub.plant.JointDrives`),
+  held between calls as the firmware holds a command between frames; the caller reads the
+  joint back (:attr:`~TwinPlant.joint_positions`, :attr:`~TwinPlant.joint_velocities`)
+  as the motor's encoder. So the driver feels the load, and a motor left without gains
+  lets its joint go.
+- :meth:`~TwinPlant.step` (servos): the joint vector the servo simulators hold becomes the
+  actuators' position targets, ramped linearly from the last call's over the steps, as
+  the servos moved. The servos do not feel the load: they report their own position.
+
+The first call (or :meth:`~TwinPlant.place`) sets the robot down on the ground in the pose
+it is handed.
 
 Reported: trunk position, Z-Y-X attitude, forward speed (along the trunk's x axis), the
 legs whose feet touch the ground, and whether the robot has fallen (latched).
-
-Not modelled: the devices do not feel the load — a servo or motor simulator reports its
-own position, not the twin's joint angle — and a joint the devices leave limp is still
-driven to its last position.
 """
 
 from __future__ import annotations
@@ -23,7 +30,7 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
-from sim_stub.plant import BodyState
+from sim_stub.plant import BodyState, JointDrives
 from sim_stub.twin.model import TIMESTEP, TwinModel, attitude, fallen, forward_speed
 
 FloatArray = npt.NDArray[np.float64]
@@ -64,35 +71,89 @@ class TwinPlant:
         q[self.twin.joints] = self._data.qpos[self.twin.qpos]
         return q
 
+    @property
+    def joint_velocities(self) -> FloatArray:
+        """The twin's driven joint velocities [rad/s] in the joint vector (others zero)."""
+        v = np.zeros(self.twin.n_joints)
+        v[self.twin.joints] = self._data.qvel[self.twin.dofs]
+        return v
+
+    def place(self, joint_positions: FloatArray) -> None:
+        """Set the robot down at rest on the ground in the pose ``joint_positions`` [rad],
+        targets there; once, before the first step (later calls change nothing)."""
+        q = self._joint_vector(joint_positions)
+        if self._started:
+            return
+        d = self._data
+        d.qpos[:] = self.twin.rest_pose(q)
+        d.ctrl[self.twin.ctrl_position] = self._last = q[self.twin.joints]
+        mujoco.mj_forward(self.twin.model, d)
+        self._started = True
+
+    def drive(self, dt: float, drives: JointDrives) -> BodyState:
+        """Advance by ``dt`` [s] with every driven joint under its motor's law ``drives``
+        (module docstring). The actuator's torque limit clamps the PD part; the
+        feed-forward torque (gaitd sends none) is added to it. This plant owns its model:
+        the PD gains are set in it."""
+        _check_dt(dt)
+        m, d, twin = self.twin.model, self._data, self.twin
+        if twin.ctrl_velocity is None:
+            raise ValueError(f"the {twin.kind} twin has no PD drives; step() it with positions")
+        fields = [self._joint_vector(getattr(drives, name), f"drive {name}", "numbers")
+                  [twin.joints] for name in ("position", "velocity", "kp", "kd", "torque")]
+        position, velocity, kp, kd, torque = fields
+        if not self._started:
+            raise RuntimeError("place() the robot before the first drive()")
+        # The PD actuator's force is −b₁·(ctrl_p − q) − b₂·(ctrl_v − q̇) with its bias
+        # parameters b₁ = −kp, b₂ = −kd: the implicit integrator keeps kd's damping stable.
+        m.actuator_biasprm[:, 1] = -kp
+        m.actuator_biasprm[:, 2] = -kd
+        d.ctrl[twin.ctrl_position] = position
+        d.ctrl[twin.ctrl_velocity] = velocity
+        d.qfrc_applied[twin.dofs] = torque
+        self._last = position
+        return self._advance(dt)
+
     def step(self, dt: float, joint_positions: FloatArray) -> BodyState:
         """Advance by ``dt`` [s] toward ``joint_positions`` [rad] (the joint vector)."""
-        if not (math.isfinite(dt) and dt >= 0.0):
-            raise ValueError(f"dt must be a finite number ≥ 0 [s], got {dt!r}")
-        q = np.asarray(joint_positions, dtype=float)
-        if q.shape != (self.twin.n_joints,) or not np.all(np.isfinite(q)):
-            raise ValueError(f"joint positions must be {self.twin.n_joints} finite angles "
-                             f"[rad], got shape {q.shape}")
+        _check_dt(dt)
+        q = self._joint_vector(joint_positions)
         m, d = self.twin.model, self._data
         target = q[self.twin.joints]
-        if not self._started:
-            d.qpos[:] = self.twin.rest_pose(q)
-            mujoco.mj_forward(m, d)
-            self._last = target
-            self._started = True
+        self.place(q)
         if self.twin.ctrl_velocity is not None:
             d.ctrl[self.twin.ctrl_velocity] = 0.0
-        self._pending += dt
-        n = int(self._pending / TIMESTEP + 1e-9)
+        n = self._steps_due(dt)
         # The devices moved from the last sample to this one: ramp the targets over the
         # steps rather than jump (a caller starved of CPU may sample rarely).
         for i in range(1, n + 1):
             d.ctrl[self.twin.ctrl_position] = self._last + (target - self._last) * (i / n)
             mujoco.mj_step(m, d)
-        self._pending -= n * TIMESTEP
         d.ctrl[self.twin.ctrl_position] = target
         self._last = target
         self._state = self._read()
         return self._state
+
+    def _steps_due(self, dt: float) -> int:
+        """Take ``dt`` [s] of the caller's time: the whole 2 ms steps now due."""
+        self._pending += dt
+        n = int(self._pending / TIMESTEP + 1e-9)
+        self._pending -= n * TIMESTEP
+        return n
+
+    def _advance(self, dt: float) -> BodyState:
+        for _ in range(self._steps_due(dt)):
+            mujoco.mj_step(self.twin.model, self._data)
+        self._state = self._read()
+        return self._state
+
+    def _joint_vector(self, values: FloatArray, what: str = "joint positions",
+                      unit: str = "angles [rad]") -> FloatArray:
+        v = np.asarray(values, dtype=float)
+        if v.shape != (self.twin.n_joints,) or not np.all(np.isfinite(v)):
+            raise ValueError(f"{what} must be {self.twin.n_joints} finite {unit}, "
+                             f"got shape {v.shape}")
+        return v
 
     def push(self, velocity: tuple[float, float, float]) -> None:
         """Add ``velocity`` [m/s, world frame] to the trunk at once (see
@@ -115,3 +176,8 @@ class TwinPlant:
             float(forward_speed(quat, d.qvel[:3])),
             tuple(int(g) in touching for g in self.twin.foot_geoms),
         )
+
+
+def _check_dt(dt: float) -> None:
+    if not (math.isfinite(dt) and dt >= 0.0):
+        raise ValueError(f"dt must be a finite number ≥ 0 [s], got {dt!r}")

@@ -14,7 +14,7 @@ from firmware_host.cli import main
 from firmware_host.description.load import load_description, shipped_description_path
 from firmware_host.description.model import FaultPolicy
 from firmware_host.runner import run_service
-from firmware_host.service import walk_when_standing
+from firmware_host.service import Service, walk_when_standing
 from firmware_host.service_io import ServiceLinks
 from firmware_host.simulation import SimulatedRobot
 
@@ -69,3 +69,26 @@ def test_the_service_walks_the_twin_forward() -> None:
 def test_rough_ground_needs_physics(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["sim", "--terrain", "rough", "--no-network", "--duration", "1"]) == 2
     assert "--terrain rough needs --physics" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_the_quadrupeds_motors_feel_the_twins_load() -> None:
+    """In the physics world each MIT motor is its joint: standing, the driver measures the
+    knees below their targets by the give of kp 2000 under 50 kg (not where an unloaded
+    motor would settle, on its target)."""
+    description = replace(load_description(shipped_description_path("quadruped")),
+                          faults=FaultPolicy(silent_seconds_to_estop=20.0))
+    knees = [i for i, j in enumerate(description.joints) if j.name.endswith("_knee")]
+    give: list[np.ndarray] = []
+
+    def watch(service: Service) -> None:
+        if service.mode.value == "stand":
+            give.append(service.safety.last[knees] - service.hardware.positions[knees])
+
+    with SimulatedRobot(description, plant="mujoco") as robot:
+        summary = run_service(robot.description, ServiceLinks(echo_log=False), duration=4.0,
+                              script=watch)
+    assert summary.faults == [] and summary.final_mode == "unloaded"
+    assert len(give) > 100, "the robot never stood"
+    settled = np.median(np.array(give[-100:]), axis=0)
+    assert np.all(np.abs(settled) > 0.008), settled
