@@ -11,7 +11,8 @@ runs ``batch`` individuals in lock-step for ``duration`` seconds:
 
 Every individual starts at rest on the ground in the gait's stand pose, at the origin,
 facing +x, walking the gait from the first tick (its amplitudes rise through the CPG
-filters of Eq. 1). With ``feedback`` the controller gets each twin's attitude (Eq. 11–13);
+filters of Eq. 1). With ``feedback`` the controller gets each twin's attitude (Eq. 11–13)
+as the robot's IMU delivers it, milliseconds late (:mod:`calibration.sensing`);
 ``gains`` arrays of shape (batch,) give each individual its own k_p, k_r, k_y, and None
 uses the shipped description's gains (:func:`shipped_gaits`). There is no wall clock and
 no randomness besides ``seed``, which draws the rough ground (and changes nothing on
@@ -29,13 +30,14 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
+from calibration.sensing import SHIPPED_IMU, SensedTwins
 from controllers.gaits import GaitPreset, gaits_for
 from controllers.layout import RobotLayout, hexapod_layout, quadruped_layout
 from controllers.locomotion import FeedbackGains, GaitCommand, Locomotion
 from controllers.matsuoka import Matsuoka
 from sim_stub.geometry import LegJoints, build_legs
 from sim_stub.twin.batch import TwinBatch
-from sim_stub.twin.model import TIMESTEP, TwinModel, build_twin
+from sim_stub.twin.model import TwinModel, build_twin
 
 FloatArray = npt.NDArray[np.float64]
 Robot = Literal["hexapod", "quadruped"]
@@ -134,16 +136,16 @@ def run_episodes(robot: Robot, gait: str, gains: FeedbackGains | None, batch: in
         Matsuoka(layout, gaits, batch, gait=gait) if controller == "matsuoka"
         else Locomotion(layout, gaits, batch=batch, gains=gains, gait=gait))
     sims = TwinBatch(twin_of(robot, layout, terrain, seed), batch)
+    loop = SensedTwins(sims, SHIPPED_IMU[robot], rate)
     command = GaitCommand(gait)
     dt = 1.0 / rate
-    substeps = round(dt / TIMESTEP)
     sims.reset(loco.stand_pose())
+    loop.start()
     pitch, roll, yaw = (np.empty((batch, ticks)) for _ in range(3))
     x, y = np.empty((batch, ticks)), np.empty((batch, ticks))
-    att = sims.attitude
     for k in range(ticks):
-        targets = loco.step(dt, command, att if feedback else None)
-        sims.step(substeps, targets.position, targets.velocity)
+        targets = loco.step(dt, command, loop.attitude_seen if feedback else None)
+        loop.tick(targets.position, targets.velocity)
         att, where = sims.attitude, sims.position
         roll[:, k], pitch[:, k], yaw[:, k] = att.T
         x[:, k], y[:, k] = where[:, 0], where[:, 1]

@@ -28,11 +28,11 @@ import numpy as np
 import numpy.typing as npt
 
 from calibration.episode import CONTROL_RATE_HZ, Robot, layout_of, twin_of
+from calibration.sensing import SHIPPED_IMU, SensedTwins
 from controllers.feedback import FeedbackGains, wrap_angle
 from controllers.gaits import gaits_for
 from controllers.locomotion import GaitCommand, Locomotion
 from sim_stub.twin.batch import TwinBatch
-from sim_stub.twin.model import TIMESTEP
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -94,15 +94,16 @@ def simulate_heading(robot: Robot, gait: str, gains: FeedbackGains | None, *,
                          f"{seconds!r}, {command_at!r}")
     loco = Locomotion(layout, gaits, batch=batch, gains=gains, gait=gait)
     sims = TwinBatch(twin_of(robot, layout), batch)
+    loop = SensedTwins(sims, SHIPPED_IMU[robot], rate)
     dt = 1.0 / rate
-    substeps = round(dt / TIMESTEP)
     sims.reset(loco.stand_pose())
+    loop.start()
     before, turned = GaitCommand(gait), GaitCommand(gait, heading=heading)
     yaw, x, y = (np.empty((batch, ticks)) for _ in range(3))
     switch = round(command_at * rate)
     for k in range(ticks):
-        out = loco.step(dt, turned if k >= switch else before, sims.attitude)
-        sims.step(substeps, out.position, out.velocity)
+        out = loco.step(dt, turned if k >= switch else before, loop.attitude_seen)
+        loop.tick(out.position, out.velocity)
         yaw[:, k] = sims.attitude[:, 2]
         x[:, k], y[:, k] = sims.position[:, 0], sims.position[:, 1]
     times = np.arange(1, ticks + 1, dtype=np.float64) * dt

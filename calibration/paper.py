@@ -28,13 +28,13 @@ import numpy.typing as npt
 
 from calibration.episode import CONTROL_RATE_HZ, Robot, layout_of, shipped_gaits, twin_of
 from calibration.fitness import fitness
+from calibration.sensing import SHIPPED_IMU, SensedTwins
 from controllers.feedback import FeedbackGains
 from controllers.layout import RobotLayout
 from controllers.locomotion import GaitCommand, Locomotion
 from controllers.matsuoka import Matsuoka
 from sim_stub.terrain import SlopeDevice
 from sim_stub.twin.batch import TwinBatch
-from sim_stub.twin.model import TIMESTEP
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -122,8 +122,10 @@ def simulate(robot: Robot, schedule: Sequence[tuple[str, float]], *,
     if min(ticks) < 1:
         raise ValueError(f"every segment must last at least one tick (1/{rate:g} s)")
     sims = TwinBatch(twin_of(robot, layout, terrain), batch)
-    dt, substeps = 1.0 / rate, round(1.0 / rate / TIMESTEP)
+    loop = SensedTwins(sims, SHIPPED_IMU[robot], rate)
+    dt = 1.0 / rate
     sims.reset(ctrl.stand_pose())
+    loop.start()
     thighs = [layout.joint_names.index(f"{leg}_thigh") for leg in layout.leg_names]
     neutral = layout.joint_array("neutral")[thighs]
     direction = layout.joint_array("direction")[thighs]
@@ -138,8 +140,8 @@ def simulate(robot: Robot, schedule: Sequence[tuple[str, float]], *,
     for (gait, _), n in zip(schedule, ticks, strict=True):
         command = GaitCommand(gait)
         for _ in range(n):
-            out = ctrl.step(dt, command, sims.attitude if feedback else None)
-            sims.step(substeps, out.position, out.velocity)
+            out = ctrl.step(dt, command, loop.attitude_seen if feedback else None)
+            loop.tick(out.position, out.velocity)
             att[:, k] = sims.attitude
             pos[:, k] = sims.position[:, :2]
             thigh[:, k] = (sims.joint_positions[:, thighs] - neutral) * direction

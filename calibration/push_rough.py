@@ -27,10 +27,10 @@ import numpy as np
 import numpy.typing as npt
 
 from calibration.episode import CONTROL_RATE_HZ, layout_of, twin_of
+from calibration.sensing import SHIPPED_IMU, SensedTwins
 from controllers.gaits import gaits_for
 from controllers.locomotion import GaitCommand, Locomotion
 from sim_stub.twin.batch import TwinBatch
-from sim_stub.twin.model import TIMESTEP
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -98,10 +98,12 @@ def push_gait(gait: str, trial: PushTrial, seed: int = SEED) -> GaitPushes:
     loco = Locomotion(layout, gaits_for(layout), batch=rows, gait=gait)
     sims = TwinBatch(twin, rows)
     rate = CONTROL_RATE_HZ["quadruped"]
-    dt, substeps = 1.0 / rate, round(1.0 / rate / TIMESTEP)
+    dt = 1.0 / rate
+    loop = SensedTwins(sims, SHIPPED_IMU["quadruped"], rate)
     push_tick, ticks = round(trial.warmup * rate), round((trial.warmup + trial.observe) * rate)
     command = GaitCommand(gait)
     sims.reset(loco.stand_pose())
+    loop.start()
     fell_tick = np.full(rows, -1)
     at_push = np.zeros((rows, 3))
     for k in range(ticks):
@@ -110,8 +112,8 @@ def push_gait(gait: str, trial: PushTrial, seed: int = SEED) -> GaitPushes:
             left = np.stack([-np.sin(yaw), np.cos(yaw), np.zeros(rows)], axis=1)
             sims.push(left * np.asarray(pushes)[:, None])
             at_push = sims.position
-        out = loco.step(dt, command, sims.attitude)
-        sims.step(substeps, out.position, out.velocity)
+        out = loco.step(dt, command, loop.attitude_seen)
+        loop.tick(out.position, out.velocity)
         fell_tick[(fell_tick < 0) & sims.fell] = k
     end = sims.position
     yaw = sims.attitude[:, 2]

@@ -97,6 +97,11 @@ def world_spec(
         terrain=terrain,
         n_joints=len(description.joints),
         plant=plant,
+        # The twin takes a new command and shows a new attitude every 2 ms physics step, as
+        # a motor and the body do at once: at 200 Hz the sim alone would add 5 ms to the
+        # loop that the feedback gains see (docs/twin.md).
+        plant_rate_hz=500.0 if plant == "mujoco" else 200.0,
+        history_every=5 if plant == "mujoco" else 2,
         joint_limits=tuple((j.lower, j.upper) for j in description.joints),
         body=description.body,
         actuator=description.servo
