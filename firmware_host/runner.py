@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
 
@@ -98,14 +99,28 @@ def run_service(
         return service.run(duration=duration, script=script)
 
 
+@dataclass(frozen=True)
+class Travel:
+    """What a simulated world knows of a run: how far the body got [m], whether it fell,
+    and how long each stall of the world's plant lasted [s] (the host starved it: the
+    body then jumps, and a fall may be the simulation's, not the controller's)."""
+
+    distance: float
+    fell: bool
+    stalls: tuple[float, ...] = ()
+
+
 def print_summary(
-    summary: RunSummary, stream: TextIO = sys.stdout, travel: tuple[float, bool] | None = None
+    summary: RunSummary, stream: TextIO = sys.stdout, travel: Travel | None = None
 ) -> None:
-    """One line; ``travel`` (distance [m], fell) adds what a simulated world knows."""
+    """One line; ``travel`` adds what a simulated world knows."""
     faults = "; ".join(summary.faults) if summary.faults else "none"
     walked = "" if travel is None else (
-        f"  distance {travel[0]:.2f} m  fell {'yes' if travel[1] else 'no'}"
+        f"  distance {travel.distance:.2f} m  fell {'yes' if travel.fell else 'no'}"
     )
+    if travel is not None and travel.stalls:
+        walked += (f"  world stalled {len(travel.stalls)}× (longest {max(travel.stalls):.2f} s:"
+                   " the host starved the simulation)")
     print(
         f"ticks {summary.ticks}  overruns {summary.overruns}  "
         f"lateness p99 {summary.lateness_p99_us:.0f} µs (max {summary.lateness_max_us:.0f} µs)"

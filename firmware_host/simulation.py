@@ -217,8 +217,9 @@ class SimulatedRobot:
         return replace(description, buses=tuple(buses), imu=imu)
 
     def request(self, op: str, **kwargs: Any) -> Any:
-        """Ask the world process: ``positions``, ``body``, ``history``, ``inject``,
-        ``push``."""
+        """Ask the world process: ``positions``, ``body``, ``history``, ``stalls`` (when
+        the host starved its plant: (monotonic s, length s), ``sim_stub.world.STALL_S`` or
+        longer), ``inject``, ``push``."""
         self._conn.send((op, kwargs))
         if not self._conn.poll(_REQUEST_TIMEOUT_S):
             raise SimulationError(f"the simulated robot did not answer {op!r}")

@@ -49,6 +49,10 @@ from sim_stub.terrain import terrain_named
 FloatArray = npt.NDArray[np.float64]
 _channel_numbers = itertools.count()
 
+STALL_S = 0.02
+"""A plant step this long after the last one is a stall: the host starved the world, and
+the body it moves jumped (a real body moves on; a robot falls over in about 0.25 s)."""
+
 
 @dataclass(frozen=True)
 class SimJoint:
@@ -114,6 +118,7 @@ class SimWorld:
         self._thread: threading.Thread | None = None
         self._positions = np.zeros(n)
         self.history: list[tuple[float, tuple[float, ...], BodyState]] = []
+        self.stalls: list[tuple[float, float]] = []  # (monotonic s, length s), STALL_S or more
         try:
             self._open_devices()
         except BaseException:
@@ -248,6 +253,8 @@ class SimWorld:
             if self._stop.wait(period):
                 return
             now = time.monotonic()
+            if now - last >= STALL_S:
+                self.stalls.append((now, now - last))
             with self._lock:
                 if driven is not None:
                     body = driven.drive(now - last, self._motor_drives())
@@ -357,6 +364,7 @@ def serve_world(spec: WorldSpec, conn: Connection, pose_out: socket.socket | Non
         "body": lambda: world.body,
         "limp": world.limp,
         "history": lambda: list(world.history),
+        "stalls": lambda: list(world.stalls),
         "inject": world.inject,
         "push": world.push,
     }

@@ -18,7 +18,7 @@ from firmware_host.extras import MissingExtraError, require
 from firmware_host.link.cliargs import add_robot_link_arguments, robot_link_overrides
 from firmware_host.link.errors import LinkError
 from firmware_host.modes import Mode
-from firmware_host.runner import open_links, print_summary, run_service
+from firmware_host.runner import Travel, open_links, print_summary, run_service
 from firmware_host.service import Service, walk_when_standing
 from firmware_host.simulation import PlantKind, SimulatedRobot, SimulationError
 from sim_stub.terrain import TERRAINS
@@ -163,7 +163,8 @@ def _run(args: argparse.Namespace) -> int:
                 device_pids=robot.device_pids,
                 pose_source=truth,
             )
-            travel = (truth.distance, truth.fell)
+            travel = Travel(truth.distance, truth.fell,
+                            tuple(length for _, length in robot.request("stalls")))
     except (SimulationError, DeviceError) as err:
         print(f"gaitd sim: {err}", file=sys.stderr)
         return 1

@@ -11,9 +11,12 @@ from __future__ import annotations
 import io
 import json
 import math
+import os
 import re
+import signal
 import subprocess
 import sys
+import time
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
@@ -24,8 +27,8 @@ from mcap.reader import make_reader
 from firmware_host.description.load import load_description, shipped_description_path
 from firmware_host.description.model import FaultPolicy
 from firmware_host.modes import Mode
-from firmware_host.runner import open_links, print_summary, run_service
-from firmware_host.service import Service, walk_when_standing
+from firmware_host.runner import Travel, open_links, print_summary, run_service
+from firmware_host.service import RunSummary, Service, walk_when_standing
 from firmware_host.simulation import SimulatedRobot
 
 SUMMARY = re.compile(r"distance (\d+\.\d\d) m  fell (yes|no)$")
@@ -106,7 +109,7 @@ def test_a_hard_push_topples_the_physics_quadruped_and_the_summary_says_so(
             pushed, script = _push_when_walking(robot, after=1.0, velocity=2.5)
             summary = run_service(robot.description, links, duration=6.0,
                                   script=script, pose_source=robot.ground_truth)
-            travel = (robot.ground_truth.distance, robot.ground_truth.fell)
+            travel = Travel(robot.ground_truth.distance, robot.ground_truth.fell)
     finally:
         links.close()
     assert pushed, "the robot never walked for a second"
@@ -116,6 +119,27 @@ def test_a_hard_push_topples_the_physics_quadruped_and_the_summary_says_so(
     tf = _tf(record)
     assert max(_tilt(m["rotation"]) for m in tf) > math.radians(60.0)
     assert max(abs(m["translation"]["y"]) for m in tf) > 0.3  # it went sideways
+
+
+def test_a_world_the_host_stops_reports_the_stall_and_the_summary_names_it() -> None:
+    description = load_description(shipped_description_path("hexapod"))
+    with SimulatedRobot(description) as robot:
+        (pid,) = robot.device_pids
+        time.sleep(0.2)
+        os.kill(pid, signal.SIGSTOP)
+        time.sleep(0.3)
+        os.kill(pid, signal.SIGCONT)
+        time.sleep(0.1)
+        stalls = [length for _, length in robot.request("stalls")]
+    assert any(0.28 <= length < 2.0 for length in stalls), stalls
+    line = io.StringIO()
+    print_summary(RunSummary(final_mode="unloaded"), line, travel=Travel(1.5, True, (0.31, 0.05)))
+    assert line.getvalue().rstrip().endswith(
+        "distance 1.50 m  fell yes  world stalled 2× (longest 0.31 s: the host starved the "
+        "simulation)"), line.getvalue()
+    line = io.StringIO()
+    print_summary(RunSummary(final_mode="unloaded"), line, travel=Travel(1.5, False))
+    assert line.getvalue().rstrip().endswith("distance 1.50 m  fell no"), line.getvalue()
 
 
 def test_a_push_on_the_kinematic_body_is_refused() -> None:
