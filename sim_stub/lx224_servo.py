@@ -117,6 +117,10 @@ class SimServo:
         self._clock = clock
         self._wait_move: tuple[int, int] | None = None
         self._motion = _Motion(clock(), float(position_units) + eeprom.offset)
+        self.felt_shaft_units: float | None = None
+        """Where a plant with physics has the shaft [position units], load included: what
+        POS_READ then reports (the servo's potentiometer), while the servo's own motion
+        (:attr:`shaft_units`) stays the target its position loop drives to."""
 
     @property
     def servo_id(self) -> int:
@@ -124,12 +128,13 @@ class SimServo:
 
     @property
     def shaft_units(self) -> float:
-        """Where the shaft is now, in position units (for the plant)."""
+        """Where the servo's own motion has the shaft now, in position units (the target
+        for a plant with physics; the shaft itself for one without)."""
         return self._motion.at(self._clock())
 
     @property
     def position_units(self) -> float:
-        """The position the servo reports now (shaft − offset), unrounded."""
+        """The servo's own motion as it reports positions (shaft − offset), unrounded."""
         return self.shaft_units - self.offset
 
     @property
@@ -182,7 +187,8 @@ class SimServo:
 
     def _read(self, command: LxCommand, t: float) -> tuple[int, ...]:
         if command is LxCommand.POS_READ:
-            return (max(-32768, min(32767, round(self._motion.at(t) - self.offset))),)
+            shaft = self._motion.at(t) if self.felt_shaft_units is None else self.felt_shaft_units
+            return (max(-32768, min(32767, round(shaft - self.offset))),)
         return _READS[command](self)
 
 

@@ -72,7 +72,17 @@ class Plant(Protocol):
         ...
 
 
-class DrivenPlant(Plant, Protocol):
+class MeasuredPlant(Plant, Protocol):
+    """A plant that knows where its joints are, load included (the physics twin)."""
+
+    @property
+    def joint_positions(self) -> FloatArray: ...
+
+    @property
+    def joint_velocities(self) -> FloatArray: ...
+
+
+class DrivenPlant(MeasuredPlant, Protocol):
     """A plant whose joints are the motors (the physics twin under MIT motors): it runs
     each motor's law on its joint, and the motors read their joints back."""
 
@@ -83,12 +93,6 @@ class DrivenPlant(Plant, Protocol):
     def drive(self, dt: float, drives: JointDrives) -> BodyState:
         """Advance by ``dt`` [s] with the joints under ``drives``."""
         ...
-
-    @property
-    def joint_positions(self) -> FloatArray: ...
-
-    @property
-    def joint_velocities(self) -> FloatArray: ...
 
 
 @dataclass(frozen=True)

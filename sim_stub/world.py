@@ -5,10 +5,11 @@ in-process ``virtual`` CAN channels served to other processes by a socketcand se
 127.0.0.1, and an IMU on a pty; a plant thread moves the body and feeds its attitude to
 the IMU. With ``plant`` "kinematic" (:class:`~sim_stub.plant.KinematicPlant`) it reads
 where the devices hold the joints. With "mujoco" (the physics twin,
-:class:`~sim_stub.twin.plant.TwinPlant`) servos' positions become the twin's targets, and
-MIT motors are the twin's joints: each plant step runs the command every motor holds on
-its joint in the twin and hands the joint's angle and speed back to the motor, which
-reports them (so a driver feels the load, as on the robot). Given a socket, the plant
+:class:`~sim_stub.twin.plant.TwinPlant`) servos' own motions become the twin's targets and
+the servos report the twin's joint angles; MIT motors are the twin's joints: each plant
+step runs the command every motor holds on its joint in the twin and hands the joint's
+angle and speed back to the motor, which reports them. So a driver feels the load, as on
+the robot. Given a socket, the plant
 thread also sends the trunk's true pose after every step on that side channel
 (:mod:`sim_stub.pose`): the ground truth a recording may carry, which no simulated device
 reveals.
@@ -41,7 +42,14 @@ from sim_stub.geometry import Body, LegJoints, PdJoint, Servo, build_legs
 from sim_stub.imu import SimImu
 from sim_stub.lx224_bus import SimServoBus
 from sim_stub.mit_motor import SimMitMotors, SimMotorSpec
-from sim_stub.plant import BodyState, DrivenPlant, JointDrives, KinematicPlant, Plant
+from sim_stub.plant import (
+    BodyState,
+    DrivenPlant,
+    JointDrives,
+    KinematicPlant,
+    MeasuredPlant,
+    Plant,
+)
 from sim_stub.pose import PosePublisher
 from sim_stub.socketcand import HOST, SocketcandServer
 from sim_stub.terrain import terrain_named
@@ -112,6 +120,7 @@ class SimWorld:
         has_mit = any(b.type == "mit_can" for b in spec.buses)
         self._driven = cast(DrivenPlant, self._plant) if spec.plant == "mujoco" and has_mit \
             else None
+        self._measured = cast(MeasuredPlant, self._plant) if spec.plant == "mujoco" else None
         self._poses = PosePublisher(pose_out) if pose_out is not None else None
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -263,6 +272,8 @@ class SimWorld:
                 else:
                     q = self.joint_positions()
                     body = self._plant.step(now - last, q)
+                    if self._measured is not None:
+                        self._feel_servos(self._measured)
                 if step % self.spec.history_every == 0:
                     self.history.append((now, tuple(float(v) for v in q), body))
             if self._poses is not None:
@@ -297,6 +308,18 @@ class SimWorld:
                     m = motors.motor(j.device_id)
                     m.position = j.sign * (float(q[j.index]) - j.zero_offset)
                     m.velocity = j.sign * float(qd[j.index])
+
+    def _feel_servos(self, plant: MeasuredPlant) -> None:
+        """Hand each LX servo its joint's angle in ``plant`` (its potentiometer)."""
+        q = plant.joint_positions
+        for bus in self.spec.buses:
+            if bus.type != "lx224":
+                continue
+            sim = self._lx[bus.name]
+            for j in bus.joints:
+                servo = sim.servo(j.device_id)
+                servo.felt_shaft_units = (j.center_units + j.sign * float(q[j.index]) / UNIT_RAD
+                                          + servo.offset)
 
     def push(self, velocity: tuple[float, float, float]) -> None:
         """Push the body: add ``velocity`` (vx, vy, vz) [m/s, world frame] to its trunk

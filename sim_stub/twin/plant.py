@@ -13,7 +13,8 @@ exactly), driven one of two ways:
   lets its joint go.
 - :meth:`~TwinPlant.step` (servos): the joint vector the servo simulators hold becomes the
   actuators' position targets, ramped linearly from the last call's over the steps, as
-  the servos moved. The servos do not feel the load: they report their own position.
+  the servos moved; the caller hands the twin's joint angles back to the servos to report
+  (their potentiometers). An unloaded servo's joint is still driven (not modelled).
 
 The first call (or :meth:`~TwinPlant.place`) sets the robot down on the ground in the pose
 it is handed.

@@ -92,3 +92,28 @@ def test_the_quadrupeds_motors_feel_the_twins_load() -> None:
     assert len(give) > 100, "the robot never stood"
     settled = np.median(np.array(give[-100:]), axis=0)
     assert np.all(np.abs(settled) > 0.008), settled
+
+
+@pytest.mark.slow
+def test_the_hexapods_servos_report_the_twins_joints() -> None:
+    """The servos' own motion is the twin's target; what they report is where the twin's
+    joint is. With a soft position loop (kp 4 N·m/rad, a fifth of the LX-224HV's) the
+    standing knees sit well below their targets (an unloaded servo reports its target)."""
+    shipped = load_description(shipped_description_path("hexapod"))
+    assert shipped.servo is not None
+    description = replace(shipped, servo=replace(shipped.servo, kp=4.0),
+                          faults=FaultPolicy(silent_seconds_to_estop=20.0))
+    knees = [i for i, j in enumerate(description.joints) if j.name.endswith("_knee")]
+    give: list[np.ndarray] = []
+
+    def watch(service: Service) -> None:
+        if service.mode.value == "stand":
+            give.append(service.safety.last[knees] - service.hardware.positions[knees])
+
+    with SimulatedRobot(description, plant="mujoco") as robot:
+        summary = run_service(robot.description, ServiceLinks(echo_log=False), duration=6.0,
+                              script=watch)
+    assert summary.faults == [] and summary.final_mode == "unloaded"
+    assert len(give) > 20, "the robot never stood"
+    settled = np.median(np.array(give[-20:]), axis=0)
+    assert np.all(np.abs(settled) > 0.008), settled  # 2 position units; rounding is 0.5
