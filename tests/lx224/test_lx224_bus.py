@@ -6,12 +6,15 @@ simulator thread that wakes late would otherwise look like a late servo.
 
 from __future__ import annotations
 
+import subprocess
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
+from typing import Any
 
 import numpy as np
 import pytest
+from simproc import stopped_counters
 
 from drivers.errors import DeviceIOError, DeviceNotAvailableError
 from drivers.lx224.bus import LX224Bus, serve_until
@@ -21,6 +24,7 @@ from sim_stub.lx224_bus import SimServoBus
 from sim_stub.lx224_faults import DelayReplies, Echo, StrayBytes
 
 MakeSim = Callable[..., SimServoBus]
+StartSim = Callable[..., tuple[subprocess.Popen[str], list[Any]]]
 TIMEOUT = 0.05
 
 
@@ -76,62 +80,82 @@ def run_ticks(
     return tuple(last)
 
 
+def hold_ticks(buses: Sequence[LX224Bus], targets: Sequence[np.ndarray], ticks: int,
+               period: float) -> None:
+    """Keep writing ``targets`` (one per bus) for ``ticks`` ticks, reading as usual."""
+    deadline = time.monotonic()
+    for _ in range(ticks):
+        for bus, target in zip(buses, targets, strict=True):
+            bus.collect(time.monotonic())
+            bus.write(target, time.monotonic())
+        deadline += period
+        serve_until(buses, deadline)
+    serve_until(buses, time.monotonic() + TIMEOUT)
+    for bus in buses:
+        bus.collect(time.monotonic())
+
+
 def split(n: int, buses: int) -> list[list[int]]:
     per = n // buses
     return [list(range(1 + b * per, 1 + (b + 1) * per)) for b in range(buses)]
 
 
+def _served(sim_process: StartSim, n_buses: int) -> tuple[subprocess.Popen[str], list[Any]]:
+    """18 servos (IDs 1–18) on ``n_buses`` buses in a ``gaitd servo sim`` process: outside
+    this process and its GIL, at real-time priority where allowed, so that a loaded
+    machine does not run the servos late. (A simulator thread woken late reads requests
+    the host sent apart as one burst, and counts the host's next request as sent into
+    the reply it had not yet given: a collision no real bus would have.)"""
+    proc, buses = sim_process("--count", "18", "--buses", str(n_buses))
+    assert [b["ids"] for b in buses] == split(18, n_buses)
+    return proc, buses
+
+
 @pytest.mark.parametrize("n_buses", [1, 2, 3])
 def test_eighteen_servos_follow_targets_on_one_two_three_buses(
-    make_sim: MakeSim, make_bus: Callable[..., LX224Bus], n_buses: int
+    sim_process: StartSim, make_bus: Callable[..., LX224Bus], n_buses: int
 ) -> None:
-    groups = split(18, n_buses)
-    sims = [make_sim(ids) for ids in groups]
+    proc, served = _served(sim_process, n_buses)
     period = 0.03
     threads = threading.active_count()
-    buses = [
-        make_bus(s.port, joints_for(ids), tick_period=period)
-        for s, ids in zip(sims, groups, strict=True)
-    ]
+    buses = [make_bus(b["port"], joints_for(b["ids"]), tick_period=period) for b in served]
     assert threading.active_count() == threads, "the driver starts no threads"
     assert not any(b.echo for b in buses)
     late: list[int] = []
     last = run_ticks(buses, 30, period, late=late)
-    # Let a deferred last batch go out, and the servos finish it (move time = one tick).
+    # Let a deferred last batch go out, and the servos finish it (move time = one tick);
+    # then hold the last targets for a full sweep of reads.
     serve_until(buses, time.monotonic() + TIMEOUT + 2 * period)
-    for sim, bus, target in zip(sims, buses, last, strict=True):
-        reached = np.array([s.position_units for s in sim.servos])
-        expected = bus._map.to_units(target)
-        assert np.abs(reached - expected).max() <= 1.0, (bus.stats, sim.frames_heard)
+    before = [b.stats.batches_sent for b in buses]
+    hold_ticks(buses, last, 18 // n_buses + 2, period)
+    counters = stopped_counters(proc)
+    for bus, target, sent, seen in zip(buses, last, before, counters, strict=True):
+        assert np.abs(bus.positions - target).max() <= 1.5 * UNIT_RAD, (bus.stats, seen)
         assert all(h.responding for h in bus.health), bus.health
-        assert not np.isnan(bus.positions).any()
-        # Measured positions lag the targets by at most a sweep; they must be in range.
-        assert np.abs(bus.positions).max() <= 0.45
         assert bus.stats.replies >= 18 // n_buses
-        assert sim.collisions == 0
+        assert seen["collisions"] == 0, seen
         # Every tick's batch goes out, but for the last one (still on the wire at the end)
         # and for a tick that followed a late one (newer targets replace waiting ones).
-        assert bus.stats.batches_sent >= 29 - len(late), (bus.stats, late)
+        assert sent >= 29 - len(late), (bus.stats, late)
 
 
 @pytest.mark.parametrize("n_buses", [1, 3])
 def test_no_collisions_at_the_highest_rate_the_driver_claims(
-    make_sim: MakeSim, make_bus: Callable[..., LX224Bus], n_buses: int
+    sim_process: StartSim, make_bus: Callable[..., LX224Bus], n_buses: int
 ) -> None:
-    groups = split(18, n_buses)
-    sims = [make_sim(ids) for ids in groups]
-    probe = make_bus(sims[0].port, joints_for(groups[0]), echo=False)
-    claim = probe.sustainable_rate(len(groups[0]), 1.0)
+    proc, served = _served(sim_process, n_buses)
+    ids = served[0]["ids"]
+    probe = make_bus(served[0]["port"], joints_for(ids), echo=False)
+    claim = probe.sustainable_rate(len(ids), 1.0)
     probe.close()
     period = 1.0 / claim.full_cycle_rate_hz  # writes and a read of every servo, every tick
-    assert probe.sustainable_rate(len(groups[0]), period).reads_per_tick == len(groups[0])
-    buses = [
-        make_bus(s.port, joints_for(ids), tick_period=period, echo=False)
-        for s, ids in zip(sims, groups, strict=True)
-    ]
+    assert probe.sustainable_rate(len(ids), period).reads_per_tick == len(ids)
+    buses = [make_bus(b["port"], joints_for(b["ids"]), tick_period=period, echo=False)
+             for b in served]
     run_ticks(buses, 20, period)
-    for sim, bus in zip(sims, buses, strict=True):
-        assert sim.collisions == 0
+    counters = stopped_counters(proc)
+    for bus, seen in zip(buses, counters, strict=True):
+        assert seen["collisions"] == 0, seen
         # How many reads fit depends on this machine's load (the benchmark measures it);
         # every servo must have been read, and nothing sent may have gone unanswered.
         assert all(h.responding for h in bus.health), bus.health

@@ -8,8 +8,6 @@ while a reply is on it.
 
 from __future__ import annotations
 
-import json
-import signal
 import subprocess
 import time
 from collections.abc import Callable
@@ -17,6 +15,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from simproc import stopped_counters
 
 from drivers.lx224.bus import DEFAULT_REPLY_LATENCY_S, LX224Bus, serve_until
 from drivers.lx224.joints import ServoJoint
@@ -40,14 +39,6 @@ PERIOD_S = 0.1
 
 def joints(ids: list[int]) -> list[ServoJoint]:
     return [ServoJoint(servo_id=i, name=f"s{i}", lower=-1.0, upper=1.0) for i in ids]
-
-
-def stopped_counters(proc: subprocess.Popen[str]) -> list[dict[str, Any]]:
-    """Stop the simulator; its per-bus counters (collisions, replies_sent, …)."""
-    proc.send_signal(signal.SIGINT)
-    out, _ = proc.communicate(timeout=10)
-    counters: list[dict[str, Any]] = json.loads(out.splitlines()[-1])["stopped"]
-    return counters
 
 
 def run_ticks(bus: LX224Bus, ticks: int, period: float) -> int:
