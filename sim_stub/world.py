@@ -41,7 +41,7 @@ from sim_stub import lx224_faults
 from sim_stub.geometry import Body, LegJoints, PdJoint, Servo, build_legs
 from sim_stub.imu import SimImu
 from sim_stub.lx224_bus import SimServoBus
-from sim_stub.mit_motor import SimMitMotors, SimMotorSpec
+from sim_stub.mit_motor import SimMitMotors, SimMotor, SimMotorSpec
 from sim_stub.plant import (
     BodyState,
     DrivenPlant,
@@ -126,6 +126,7 @@ class SimWorld:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._positions = np.zeros(n)
+        self._motor_pairs: list[tuple[SimMitMotors, list[tuple[SimJoint, SimMotor]]]] | None = None
         self.history: list[tuple[float, tuple[float, ...], BodyState]] = []
         self.stalls: list[tuple[float, float]] = []  # (monotonic s, length s), STALL_S or more
         try:
@@ -280,34 +281,35 @@ class SimWorld:
                 self._poses.publish(now, body, self._plant.fell)
             last = now
 
+    def _motor_joints(self) -> list[tuple[SimMitMotors, list[tuple[SimJoint, SimMotor]]]]:
+        """Per MIT bus, its motors and each joint with its motor (built once)."""
+        if self._motor_pairs is None:
+            self._motor_pairs = [
+                (motors, [(j, motors.motor(j.device_id)) for j in bus.joints])
+                for bus in self.spec.buses if bus.type == "mit_can"
+                for motors in (self._mit[bus.name][1],)
+            ]
+        return self._motor_pairs
+
     def _motor_drives(self) -> JointDrives:
         """The control law every MIT motor runs now, in joint units."""
-        n = self._n
-        p, v, kp, kd, tau = (np.zeros(n) for _ in range(5))
-        for bus in self.spec.buses:
-            if bus.type != "mit_can":
-                continue
-            _, motors, _ = self._mit[bus.name]
+        p, v, kp, kd, tau = ([0.0] * self._n for _ in range(5))
+        for motors, pairs in self._motor_joints():
             with motors.lock:
-                for j in bus.joints:
-                    c = motors.motor(j.device_id).applied
-                    p[j.index] = j.zero_offset + j.sign * c.position
-                    v[j.index], tau[j.index] = j.sign * c.velocity, j.sign * c.torque
-                    kp[j.index], kd[j.index] = c.kp, c.kd
-        return JointDrives(p, v, kp, kd, tau)
+                for j, m in pairs:
+                    c, i = m.applied, j.index
+                    p[i], v[i] = j.zero_offset + j.sign * c.position, j.sign * c.velocity
+                    kp[i], kd[i], tau[i] = c.kp, c.kd, j.sign * c.torque
+        return JointDrives(*(np.array(a) for a in (p, v, kp, kd, tau)))
 
     def _feel_joints(self, plant: DrivenPlant) -> None:
         """Hand each MIT motor its joint's angle and speed in ``plant`` (its encoder)."""
-        q, qd = plant.joint_positions, plant.joint_velocities
-        for bus in self.spec.buses:
-            if bus.type != "mit_can":
-                continue
-            _, motors, _ = self._mit[bus.name]
+        q, qd = plant.joint_positions.tolist(), plant.joint_velocities.tolist()
+        for motors, pairs in self._motor_joints():
             with motors.lock:
-                for j in bus.joints:
-                    m = motors.motor(j.device_id)
-                    m.position = j.sign * (float(q[j.index]) - j.zero_offset)
-                    m.velocity = j.sign * float(qd[j.index])
+                for j, m in pairs:
+                    m.position = j.sign * (q[j.index] - j.zero_offset)
+                    m.velocity = j.sign * qd[j.index]
 
     def _feel_servos(self, plant: MeasuredPlant) -> None:
         """Hand each LX servo its joint's angle in ``plant`` (its potentiometer)."""

@@ -32,9 +32,12 @@ import numpy as np
 import numpy.typing as npt
 
 from sim_stub.plant import BodyState, JointDrives
-from sim_stub.twin.model import TIMESTEP, TwinModel, attitude, fallen, forward_speed
+from sim_stub.twin.model import TIMESTEP, TwinModel, fallen
 
 FloatArray = npt.NDArray[np.float64]
+
+_DRIVE_FIELDS = ("position", "velocity", "kp", "kd", "torque")
+_FALL_CHECK_EVERY = 5  # reads between two looks at the (latched) fall verdict
 
 
 class TwinPlant:
@@ -46,7 +49,8 @@ class TwinPlant:
         self._started = False
         self._pending = 0.0  # [s] of the caller's time not yet stepped
         self._last = np.zeros(len(twin.joints))  # driven joint targets of the last call
-        self._feet = set(twin.foot_geoms.tolist())
+        self._foot_geoms = twin.foot_geoms.tolist()
+        self._reads = 0
         self._fell = False
         self._state = BodyState(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
                                 tuple(True for _ in twin.legs))
@@ -100,9 +104,12 @@ class TwinPlant:
         m, d, twin = self.twin.model, self._data, self.twin
         if twin.ctrl_velocity is None:
             raise ValueError(f"the {twin.kind} twin has no PD drives; step() it with positions")
-        fields = [self._joint_vector(getattr(drives, name), f"drive {name}", "numbers")
-                  [twin.joints] for name in ("position", "velocity", "kp", "kd", "torque")]
-        position, velocity, kp, kd, torque = fields
+        law = [np.asarray(getattr(drives, name), dtype=float) for name in _DRIVE_FIELDS]
+        shaped = all(v.shape == (twin.n_joints,) for v in law)
+        if not (shaped and np.isfinite(np.stack(law)).all()):
+            for name in _DRIVE_FIELDS:  # name the first bad one
+                self._joint_vector(getattr(drives, name), f"drive {name}", "numbers")
+        position, velocity, kp, kd, torque = (v[twin.joints] for v in law)
         if not self._started:
             raise RuntimeError("place() the robot before the first drive()")
         # The PD actuator's force is −b₁·(ctrl_p − q) − b₂·(ctrl_v − q̇) with its bias
@@ -165,18 +172,25 @@ class TwinPlant:
         self._data.qvel[:3] += v
 
     def _read(self) -> BodyState:
+        # The formulas of sim_stub.twin.model.attitude and forward_speed, in plain floats:
+        # the world's plant thread reads one robot every 2 ms, where numpy's per-call
+        # overhead costs twenty times the arithmetic.
         d = self._data
-        quat = d.qpos[3:7]
-        roll, pitch, yaw = (float(v) for v in attitude(quat))
-        self._fell = self._fell or bool(fallen(self.twin, d.qpos))
+        x, y, z, qw, qx, qy, qz = d.qpos[:7].tolist()
+        vx, vy, vz = d.qvel[:3].tolist()
+        roll = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+        pitch = math.asin(max(-1.0, min(1.0, 2.0 * (qw * qy - qz * qx))))
+        yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        forward = ((1.0 - 2.0 * (qy * qy + qz * qz)) * vx + 2.0 * (qx * qy + qw * qz) * vy
+                   + 2.0 * (qx * qz - qw * qy) * vz)
+        self._reads += 1
+        if not self._fell and self._reads % _FALL_CHECK_EVERY == 0:  # a fall lasts: sample it
+            self._fell = bool(fallen(self.twin, d.qpos))
         touching: set[int] = set()
         if d.ncon:
             touching = set(d.contact.geom[: d.ncon].ravel().tolist())
-        return BodyState(
-            float(d.qpos[0]), float(d.qpos[1]), float(d.qpos[2]), roll, pitch, yaw,
-            float(forward_speed(quat, d.qvel[:3])),
-            tuple(int(g) in touching for g in self.twin.foot_geoms),
-        )
+        return BodyState(x, y, z, roll, pitch, yaw, forward,
+                         tuple(int(g) in touching for g in self._foot_geoms))
 
 
 def _check_dt(dt: float) -> None:
