@@ -53,6 +53,7 @@ def test_sigkill_mid_run_then_recover_keeps_99_percent_of_the_ticks(
         assert ticks.tick.tolist() == list(range(len(ticks)))
 
 
+@pytest.mark.slow
 def test_a_killed_service_leaves_its_recorder_to_finish_the_file(tmp_path: Path) -> None:
     path = tmp_path / "orphan.mcap"
     run = subprocess.run([sys.executable, str(DRIVER), str(path), "quadruped", "1", "250",

@@ -6,6 +6,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import pytest
 from mitservice import mit_quadruped
 
 from controllers.locomotion import JointTargets
@@ -72,6 +73,7 @@ def _stop_when_standing(service: Service) -> None:
         service.request_shutdown()
 
 
+@pytest.mark.slow
 def test_a_joint_lost_in_tick_k_gets_no_new_target_in_tick_k() -> None:
     lost = ("leg0", 3)  # FL_knee
     marks: dict[str, int] = {}

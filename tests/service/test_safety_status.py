@@ -8,6 +8,7 @@ import threading
 import time
 from typing import Any
 
+import pytest
 from mitservice import mit_quadruped
 
 from firmware_host.link import OperatorConfig, OperatorLink, RobotView
@@ -35,6 +36,7 @@ def _until(feed: RobotFeed, done: Any, timeout: float = 30.0) -> RobotView:
     raise AssertionError(f"no such status within {timeout} s; last {view.status}")
 
 
+@pytest.mark.slow
 def test_a_watch_started_after_an_estop_shows_the_faults_until_clear() -> None:
     endpoint = f"tcp/127.0.0.1:{_free_port()}"
     estopped, finished = threading.Event(), threading.Event()

@@ -9,6 +9,7 @@ import signal
 from typing import Any
 
 import numpy as np
+import pytest
 from simrun import run_sim, shipped
 
 from firmware_host.description.model import FaultPolicy
@@ -45,6 +46,7 @@ def _estop_then_sigterm(inject: bool) -> Any:
     return run
 
 
+@pytest.mark.slow
 def test_sigterm_in_an_operators_estop_crouches_to_rest_then_unloads() -> None:
     run = _estop_then_sigterm(inject=False)
     modes = [m for _, m in run.modes]
@@ -55,6 +57,7 @@ def test_sigterm_in_an_operators_estop_crouches_to_rest_then_unloads() -> None:
     assert any("crouching to the rest pose" in m for _, _, m in run.log)
 
 
+@pytest.mark.slow
 def test_sigterm_in_an_estop_with_a_joint_lost_unloads_where_the_joints_are() -> None:
     run = _estop_then_sigterm(inject=True)
     modes = [m for _, m in run.modes]

@@ -12,6 +12,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
+import pytest
 from mitservice import mit_quadruped
 
 from firmware_host.service import Service, walk_when_standing
@@ -64,11 +65,13 @@ def _lost_at_estop(act: str) -> dict[str, bool]:
     return lost
 
 
+@pytest.mark.slow
 def test_a_device_side_that_stalls_mid_tick_is_not_told_to_have_skipped_a_joint() -> None:
     # The knee's late reply answers a request older than the hip's unanswered one.
     lost = _lost_at_estop("stall")
     assert lost == {"FL_hip": False, "FL_thigh": False}, lost
 
 
+@pytest.mark.slow
 def test_a_motor_that_stops_while_its_bus_answers_the_others_is_told_apart() -> None:
     assert _lost_at_estop("silent hip") == {"FL_hip": True}

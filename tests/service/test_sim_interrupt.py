@@ -119,6 +119,7 @@ def _fifo_permitted() -> bool:
     return True
 
 
+@pytest.mark.slow
 def test_the_signal_handler_only_sets_a_flag_and_the_next_tick_acts() -> None:
     marks: dict[str, float] = {}
 
