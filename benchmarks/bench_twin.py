@@ -5,9 +5,12 @@
 Prints one table per question, each robot in its shipped gait:
 
 1. the twin as the service's body (``gaitd sim --physics``): :class:`TwinPlant` called
-   at the world's 200 Hz plant rate with the controller's joint targets — time per call
-   (median, p99) and simulated seconds per wall second of plant work;
-2. the twin in lock-step with the controller, B = 1 (what one closed-loop episode does):
+   at the world's 500 Hz plant rate (one 2 ms physics step a call) with the controller's
+   joint targets — the hexapod's as servo targets (``step``), the quadruped's as its MIT
+   motors' law (``drive``, kp 2000, kd 35) — time per call (median, p99) and simulated
+   seconds per wall second of plant work;
+2. the twin in lock-step with the controller, B = 1 (what one closed-loop episode does,
+   the IMU's timing in the loop, :class:`calibration.sensing.SensedTwins`):
    per control tick, controller + physics, at the description's rate (hexapod 50 Hz,
    quadruped 250 Hz);
 3. the batched episode runner :func:`calibration.episode.run_episodes` with B = 30 (the
@@ -37,8 +40,11 @@ from typing import Literal
 import numpy as np
 
 from calibration.episode import CONTROL_RATE_HZ, layout_of, run_episodes, twin_of
+from calibration.sensing import SHIPPED_IMU, SensedTwins
 from controllers.gaits import gaits_for
 from controllers.locomotion import FeedbackGains, GaitCommand, Locomotion
+from sim_stub.geometry import QUADRUPED_PD
+from sim_stub.plant import JointDrives
 from sim_stub.twin.batch import TwinBatch
 from sim_stub.twin.model import TIMESTEP
 from sim_stub.twin.plant import TwinPlant
@@ -46,25 +52,31 @@ from sim_stub.twin.plant import TwinPlant
 Robot = Literal["hexapod", "quadruped"]
 ROBOTS: tuple[Robot, ...] = ("hexapod", "quadruped")
 GAIT: dict[Robot, str] = {"hexapod": "tripod", "quadruped": "walk"}
-PLANT_RATE_HZ = 200.0  # sim_stub.world.WorldSpec.plant_rate_hz
+PLANT_RATE_HZ = 500.0  # firmware_host.simulation.world_spec, the physics world's
 TARGET_SPEED = {"hexapod": 10.0}  # × real time
 TARGET_TUNING_MIN = 10.0
 GENERATIONS, POPULATION, EPISODE_S = 70, 30, 10.0
 
 
 def _plant_row(robot: Robot, seconds: float) -> tuple[np.ndarray, float]:
-    """Per-call wall times [µs] of TwinPlant.step at the plant rate; simulated seconds."""
+    """Per-call wall times [µs] of the world's plant call at its rate; simulated seconds."""
     layout = layout_of(robot)
     plant = TwinPlant(twin_of(robot, layout))
     loco = Locomotion(layout, gaits_for(layout), gait=GAIT[robot])
     dt = 1.0 / PLANT_RATE_HZ
     command = GaitCommand(GAIT[robot])
     n = round(seconds * PLANT_RATE_HZ)
-    targets = [loco.step(dt, command, None).position[0] for _ in range(n)]
+    outs = [loco.step(dt, command, None) for _ in range(n)]
+    plant.place(outs[0].position[0])
+    kp, kd, zero = (np.full(outs[0].position.shape[1], v)
+                    for v in (QUADRUPED_PD.kp, QUADRUPED_PD.kd, 0.0))
     times = np.empty(n)
-    for k, q in enumerate(targets):
+    for k, out in enumerate(outs):
         t0 = time.perf_counter()
-        plant.step(dt, q)
+        if robot == "quadruped":
+            plant.drive(dt, JointDrives(out.position[0], out.velocity[0], kp, kd, zero))
+        else:
+            plant.step(dt, out.position[0])
         times[k] = time.perf_counter() - t0
     return times * 1e6, plant.time
 
@@ -77,17 +89,19 @@ def _lockstep(robot: Robot, batch: int, seconds: float,
     gains = FeedbackGains(*rng.uniform(0.0, 1.0, (3, batch))) if batch > 1 else None
     loco = Locomotion(layout, gaits_for(layout), batch=batch, gains=gains, gait=GAIT[robot])
     sims = TwinBatch(twin_of(robot, layout), batch, threads=threads)
-    sims.reset(loco.stand_pose())
     rate = CONTROL_RATE_HZ[robot]
-    dt, substeps = 1.0 / rate, round(1.0 / rate / TIMESTEP)
+    loop = SensedTwins(sims, SHIPPED_IMU[robot], rate)
+    sims.reset(loco.stand_pose())
+    loop.start()
+    dt = 1.0 / rate
     command = GaitCommand(GAIT[robot])
     n = round(seconds * rate)
     times = np.empty(n)
     wall0, cpu0 = time.perf_counter(), time.process_time()
     for k in range(n):
         t0 = time.perf_counter()
-        targets = loco.step(dt, command, sims.attitude)
-        sims.step(substeps, targets.position, targets.velocity)
+        targets = loco.step(dt, command, loop.attitude_seen)
+        loop.tick(targets.position, targets.velocity)
         times[k] = time.perf_counter() - t0
     return times * 1e6, time.perf_counter() - wall0, time.process_time() - cpu0
 
@@ -117,7 +131,7 @@ def main() -> int:
         calls, sim_s = _plant_row(robot, single_s)
         speed = sim_s / (calls.sum() / 1e6)
         target = TARGET_SPEED.get(robot)
-        print(f"{robot + ' ' + GAIT[robot] + ', service body @200 Hz':<44} {len(calls):>6} "
+        print(f"{robot + ' ' + GAIT[robot] + ', service body @500 Hz':<44} {len(calls):>6} "
               f"{np.median(calls):>10.0f} {np.percentile(calls, 99):>8.0f} {speed:>11.1f}×"
               f" {f'{target:g}×' if target else '—':>7}")
         ticks, wall, _ = _lockstep(robot, 1, single_s, threads=1)
