@@ -19,7 +19,7 @@ def test_quick_benchmark_prints_its_tables() -> None:
                             text=True, check=False, timeout=300)
     assert result.returncode == 0, result.stderr
     out = result.stdout
-    for row in ("hexapod tripod, service body @200 Hz", "quadruped lock-step with controller",
+    for row in ("hexapod tripod, service body @500 Hz", "quadruped lock-step with controller",
                 "hexapod tripod, run_episodes", "same batch, 2 threads",
                 "full tuning estimate: (G + 1) × N = 71 × 30 episodes of 10 s"):
         assert row in out
