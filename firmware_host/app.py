@@ -9,6 +9,7 @@ from controllers.layout import JointSpec, LegSpec, RobotLayout
 from controllers.locomotion import FeedbackGains, Locomotion
 from firmware_host.description.model import RobotDescription
 from firmware_host.description.reader import ConfigError
+from firmware_host.description.suggest import did_you_mean, toml_value
 
 
 def layout_of(description: RobotDescription) -> RobotLayout:
@@ -33,13 +34,14 @@ def build_locomotion(description: RobotDescription, batch: int = 1) -> Locomotio
             raise ConfigError(
                 description.source,
                 f"feedback.{gait}",
-                f"unknown gait; known gaits: {', '.join(gaits)}",
+                f"unknown gait; known gaits: {', '.join(gaits)}" + did_you_mean(gait, gaits, str),
             )
         gaits[gait] = replace(gaits[gait], gains=FeedbackGains(gains.kp, gains.kr, gains.ky))
     if description.default_gait not in gaits:
         raise ConfigError(
             description.source,
             "robot.default_gait",
-            f"{description.default_gait!r} is not one of: {', '.join(gaits)}",
+            f"{toml_value(description.default_gait)} is not one of: {', '.join(gaits)}"
+            + did_you_mean(description.default_gait, gaits, toml_value),
         )
     return Locomotion(layout, gaits, batch=batch, gait=description.default_gait)

@@ -17,6 +17,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
 import importlib
+import logging
 import sys
 from collections.abc import Sequence
 
@@ -63,6 +64,10 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    # python-can logs its internal warnings (a socketcand TCP read that split a frame, a
+    # bus option it ignores); with no handler anywhere, logging's last resort printed them
+    # to stderr. The drivers report what matters to an operator themselves.
+    logging.getLogger("can").addHandler(logging.NullHandler())
     verb = next((a for a in argv if not a.startswith("-")), None)
     try:
         parser = build_parser(verb if verb in VERBS else None)

@@ -30,6 +30,7 @@ from firmware_host.description.model import (
     RobotDescription,
 )
 from firmware_host.description.reader import ConfigError, TableReader
+from firmware_host.description.suggest import toml_value
 from firmware_host.link.config import LinkConfig
 from firmware_host.link.errors import LinkConfigError
 
@@ -78,10 +79,7 @@ def parse_description(text: str, file: str = "<description>") -> RobotDescriptio
     joints = tuple(_joint(r, legs, buses) for r in root.tables("joints"))
     _unique(root, "joints", [j.name for j in joints])
     for bus in buses:
-        ids = [j.device_id for j in joints if j.bus == bus.name]
-        dupes = sorted({i for i in ids if ids.count(i) > 1})
-        if dupes:
-            raise ConfigError(file, f"buses.{bus.name}", f"device id {dupes[0]} is used twice")
+        _unique_ids(file, bus.name, joints)
     for leg in legs:
         if not any(j.leg == leg.name and j.role == "thigh" for j in joints):
             raise ConfigError(file, "joints", f"leg {leg.name!r} has no joint with role 'thigh'")
@@ -120,6 +118,23 @@ def _unique(root: TableReader, key: str, names: list[str]) -> None:
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
         raise root.error(key, f"name {dupes[0]!r} is used twice")
+
+
+def _unique_ids(file: str, bus: str, joints: tuple[JointDescription, ...]) -> None:
+    """Refuse two joints with one device id on ``bus``, naming both (and where they are)."""
+    first: dict[int, tuple[int, JointDescription]] = {}
+    for index, joint in enumerate(joints):
+        if joint.bus != bus:
+            continue
+        if joint.device_id in first:
+            other_index, other = first[joint.device_id]
+            raise ConfigError(
+                file,
+                f"buses.{bus}",
+                f"device id {joint.device_id} is used twice: by {other.name!r} "
+                f"(joints[{other_index}]) and {joint.name!r} (joints[{index}])",
+            )
+        first[joint.device_id] = (index, joint)
 
 
 def _leg(r: TableReader) -> LegDescription:
@@ -181,7 +196,7 @@ def _joint(
     neutral = r.number("neutral", lo=lower, hi=upper)
     direction = r.number("direction", 1.0)
     if direction not in (-1.0, 1.0):
-        raise r.error("direction", f"{direction!r} is not one of: 1, -1")
+        raise r.error("direction", f"{toml_value(direction)} is not one of: 1, -1")
     sign = r.integer("sign", 1, lo=-1, hi=1)
     if sign == 0:
         raise r.error("sign", "0 is not one of: 1, -1")

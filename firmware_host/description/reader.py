@@ -11,6 +11,8 @@ import math
 from collections.abc import Iterable, Mapping
 from typing import Any, TypeVar
 
+from firmware_host.description.suggest import did_you_mean, toml_value
+
 T = TypeVar("T")
 
 
@@ -57,11 +59,15 @@ class TableReader:
     ) -> str:
         value = self._raw(name, default)
         if not isinstance(value, str):
-            raise self.error(name, f"expected a string, got {value!r}")
+            raise self.error(name, f"expected a string, got {toml_value(value)}")
         if choices is not None:
             allowed = list(choices)
             if value not in allowed:
-                raise self.error(name, f"{value!r} is not one of: {', '.join(allowed)}")
+                raise self.error(
+                    name,
+                    f"{toml_value(value)} is not one of: {', '.join(allowed)}"
+                    + did_you_mean(value, allowed, toml_value),
+                )
         return value
 
     def integer(
@@ -69,7 +75,7 @@ class TableReader:
     ) -> int:
         value = self._raw(name, default)
         if isinstance(value, bool) or not isinstance(value, int):
-            raise self.error(name, f"expected an integer, got {value!r}")
+            raise self.error(name, f"expected an integer, got {toml_value(value)}")
         self._check_range(name, value, lo, hi)
         return value
 
@@ -78,22 +84,22 @@ class TableReader:
     ) -> float:
         value = self._raw(name, default)
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.error(name, f"expected a number, got {value!r}")
+            raise self.error(name, f"expected a number, got {toml_value(value)}")
         if not math.isfinite(value):
-            raise self.error(name, f"expected a finite number, got {value!r}")
+            raise self.error(name, f"expected a finite number, got {toml_value(value)}")
         self._check_range(name, value, lo, hi)
         return float(value)
 
     def boolean(self, name: str, default: bool = _MISSING) -> bool:
         value = self._raw(name, default)
         if not isinstance(value, bool):
-            raise self.error(name, f"expected true or false, got {value!r}")
+            raise self.error(name, f"expected true or false, got {toml_value(value)}")
         return value
 
     def strings(self, name: str, default: list[str] = _MISSING) -> list[str]:
         value = self._raw(name, default)
         if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-            raise self.error(name, f"expected a list of strings, got {value!r}")
+            raise self.error(name, f"expected a list of strings, got {toml_value(value)}")
         return list(value)
 
     def numbers(self, name: str, length: int, default: list[float] = _MISSING) -> list[float]:
@@ -107,19 +113,23 @@ class TableReader:
             )
         )
         if not ok:
-            raise self.error(name, f"expected a list of {length} finite numbers, got {value!r}")
+            raise self.error(
+                name, f"expected a list of {length} finite numbers, got {toml_value(value)}"
+            )
         return [float(v) for v in value]
 
     def table(self, name: str, default: Mapping[str, Any] | None = _MISSING) -> TableReader:
         value = self._raw(name, default)
         if not isinstance(value, Mapping):
-            raise self.error(name, f"expected a table, got {value!r}")
+            raise self.error(name, f"expected a table, got {toml_value(value)}")
         return TableReader(value, self._file, self.key(name))
 
     def tables(self, name: str) -> list[TableReader]:
         value = self._raw(name, _MISSING)
         if not isinstance(value, list) or not all(isinstance(v, Mapping) for v in value):
-            raise self.error(name, f"expected an array of tables ([[{name}]]), got {value!r}")
+            raise self.error(
+                name, f"expected an array of tables ([[{name}]]), got {toml_value(value)}"
+            )
         if not value:
             raise self.error(name, "must not be empty")
         return [TableReader(v, self._file, f"{self.key(name)}[{i}]") for i, v in enumerate(value)]
@@ -137,7 +147,7 @@ class TableReader:
         """A table handed on as it is, to be validated by the code that owns its keys."""
         value = self._raw(name, default)
         if not isinstance(value, Mapping):
-            raise self.error(name, f"expected a table, got {value!r}")
+            raise self.error(name, f"expected a table, got {toml_value(value)}")
         return value
 
     def raw_value(self, name: str) -> Any:
@@ -153,17 +163,22 @@ class TableReader:
         """A string, integer or boolean, whichever the file holds."""
         value = self._raw(name, _MISSING)
         if not isinstance(value, str | int | bool):
-            raise self.error(name, f"expected a string, integer or boolean, got {value!r}")
+            raise self.error(
+                name, f"expected a string, integer or boolean, got {toml_value(value)}"
+            )
         return value
 
     def finish(self) -> None:
         unknown = sorted(set(self._data) - self._seen)
         if unknown:
+            known = sorted(self._seen)
             raise self.error(
-                unknown[0], f"unknown key; known keys here: {', '.join(sorted(self._seen))}"
+                unknown[0],
+                f"unknown key; known keys here: {', '.join(known)}"
+                + did_you_mean(unknown[0], known, str),
             )
 
     def _check_range(self, name: str, value: float, lo: float | None, hi: float | None) -> None:
         if (lo is not None and value < lo) or (hi is not None and value > hi):
             bounds = f"[{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}]"
-            raise self.error(name, f"{value!r} is outside the allowed range {bounds}")
+            raise self.error(name, f"{toml_value(value)} is outside the allowed range {bounds}")

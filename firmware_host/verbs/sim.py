@@ -3,20 +3,26 @@
 from __future__ import annotations
 
 import argparse
-import logging
+import os
 import sys
 from dataclasses import replace
+from pathlib import Path
 
+from controllers.gaits import gaits_for
 from drivers.errors import DeviceError
+from firmware_host.app import build_locomotion, layout_of
 from firmware_host.description.load import (
     SHIPPED_ROBOTS,
     load_description,
     shipped_description_path,
 )
+from firmware_host.description.model import RobotDescription
 from firmware_host.description.reader import ConfigError
+from firmware_host.description.suggest import unknown_choice
 from firmware_host.extras import MissingExtraError, require
 from firmware_host.link.cliargs import add_robot_link_arguments, robot_link_overrides
-from firmware_host.link.errors import LinkError
+from firmware_host.link.config import LinkConfig
+from firmware_host.link.errors import LinkConfigError, LinkError
 from firmware_host.modes import Mode
 from firmware_host.runner import open_links, print_summary, run_service
 from firmware_host.service import Service, walk_when_standing
@@ -103,24 +109,10 @@ def run(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     try:
-        path = args.config or shipped_description_path(args.robot)
-        description = load_description(path)
-        if args.rate is not None:
-            if not 1.0 <= args.rate <= 2000.0:
-                raise ConfigError(str(path), "--rate", f"{args.rate} is outside [1, 2000] Hz")
-            description = replace(description, rate_hz=args.rate)
-        gait = args.gait or description.default_gait
-        if args.duration <= 0:
-            raise ConfigError(str(path), "--duration", "must be a positive number of seconds")
-        if args.terrain not in TERRAINS and not args.physics:
-            raise ValueError(f"--terrain {args.terrain} needs --physics")
-        if args.physics:
-            require("mujoco", "gaitd sim --physics")
+        description, gait = _checked(args)
     except (ConfigError, ValueError, MissingExtraError) as err:
         print(f"gaitd sim: {err}", file=sys.stderr)
         return 2
-    # python-can's socketcand client warns about every TCP read that splits a frame.
-    logging.getLogger("can.interfaces.socketcand").setLevel(logging.ERROR)
     try:
         links = open_links(
             description,
@@ -128,6 +120,9 @@ def _run(args: argparse.Namespace) -> int:
             overrides=robot_link_overrides(args),
             record=args.record,
         )
+    except LinkConfigError as err:
+        print(f"gaitd sim: {err}", file=sys.stderr)
+        return 2
     except (LinkError, OSError, ValueError) as err:
         print(f"gaitd sim: {err}", file=sys.stderr)
         return 1
@@ -171,3 +166,46 @@ def _run(args: argparse.Namespace) -> int:
         links.close()
     print_summary(summary, travel=travel)
     return 0 if not summary.faults else 1
+
+
+def _checked(args: argparse.Namespace) -> tuple[RobotDescription, str]:
+    """The description to simulate and the gait to walk, every argument checked before
+    a device is opened (ConfigError, ValueError, MissingExtraError: exit 2)."""
+    path = args.config or shipped_description_path(args.robot)
+    description = load_description(path)
+    if args.rate is not None:
+        if not 1.0 <= args.rate <= 2000.0:
+            raise ConfigError(str(path), "--rate", f"{args.rate:g} is outside [1, 2000] Hz")
+        description = replace(description, rate_hz=args.rate)
+    build_locomotion(description)  # the default gait and [feedback.*] name real gaits
+    gaits = tuple(gaits_for(layout_of(description)))
+    gait = args.gait or description.default_gait
+    if gait not in gaits:
+        raise ValueError(f"--gait: {unknown_choice('gait', gait, gaits)}")
+    if not args.duration > 0:
+        raise ValueError(f"--duration: {args.duration:g} is not a positive number of seconds")
+    if args.terrain not in TERRAINS and not args.physics:
+        raise ValueError(f"--terrain {args.terrain} needs --physics")
+    if args.physics:
+        require("mujoco", "gaitd sim --physics")
+    if not args.no_network:
+        LinkConfig.from_description(
+            description.zenoh, description.robot_id, robot_link_overrides(args), Path(path)
+        )
+    if args.record is not None:
+        check_record_target(args.record)
+    return description, gait
+
+
+def check_record_target(target: str) -> None:
+    """Raise ValueError unless the recorder could write to ``target`` (a ``.mcap`` file it
+    creates, with its missing folders, or a folder): the recorder process would otherwise
+    only say so once the robot walks, and the run would go unrecorded."""
+    path = Path(target)
+    if path.suffix == ".mcap" and path.is_dir():
+        raise ValueError(f"--record: {target} is a directory, not a .mcap file")
+    folder = path.parent if path.suffix == ".mcap" else path
+    while not folder.exists():
+        folder = folder.parent
+    if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
+        raise ValueError(f"--record: cannot write under {folder} (not a writable folder)")
