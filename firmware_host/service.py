@@ -166,7 +166,7 @@ class Service:
         self._host_load.sample(now, timing.lateness_ns / 1e9)
         self.hardware.collect(now)  # 1. collect
         self._apply_fault_policy()  # before anything is written: a lost joint gets no target
-        for command in self.links.poll_commands():  # 2. commands
+        for command in self.links.poll_commands(self.t):  # 2. commands
             command.answer(*self.command(command.verb, command.args))
         if self.links.lease_expired(now) and self.mode is Mode.WALK:
             self._log("warning", "command lease expired: stopping")

@@ -70,13 +70,18 @@ class ServiceLinks:
         self._status: Payload = {}
 
     # ------------------------------------------------------------------ step 2
-    def poll_commands(self) -> list[PendingCommand]:
+    def poll_commands(self, t: float) -> list[PendingCommand]:
+        """The commands to apply at service time ``t`` [s]; those the link refused for their
+        arguments are recorded (at ``t``) as the loop's own refusals are."""
         if self.link is None:
             return []
-        return [
+        pending = [
             PendingCommand(c.verb, dict(c.args), _answerer(c))
             for c in self.link.poll(COMMANDS_PER_TICK, self._queries_per_tick)
         ]
+        for refusal in self.link.refusals:
+            self.record_command(t, refusal.verb, refusal.args, ok=False, reply=refusal.error)
+        return pending
 
     def lease_expired(self, now: float) -> bool:
         return self.link is not None and self.link.lease_expired(now)

@@ -26,6 +26,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from firmware_host.description.suggest import did_you_mean
+
 MAX_PAYLOAD_BYTES = 1024
 """Largest accepted command payload; the biggest valid command is under 100 bytes."""
 
@@ -106,7 +108,10 @@ def check_verb(verb: str) -> Mapping[str, _Field]:
     """The argument table of ``verb`` or :class:`CommandError` listing the known verbs."""
     fields = VERBS.get(verb)
     if fields is None:
-        raise CommandError(f"unknown verb {verb!r}; known: {', '.join(sorted(VERBS))}")
+        raise CommandError(
+            f"unknown verb {verb!r}; known: {', '.join(sorted(VERBS))}"
+            + did_you_mean(verb, VERBS)
+        )
     return fields
 
 
@@ -178,7 +183,10 @@ def _check_value(name: str, field: _Field, value: object, spec: CommandSpec) -> 
         if not isinstance(value, str):
             raise CommandError(f"field {name!r} must be a gait name, got {_json_type(value)}")
         if value not in spec.gaits:
-            raise CommandError(f"unknown gait {value!r}; known: {', '.join(spec.gaits)}")
+            raise CommandError(
+                f"unknown gait {value!r}; known: {', '.join(spec.gaits)}"
+                + did_you_mean(value, spec.gaits)
+            )
         return value
     allowed: Range = getattr(spec, field.kind)
     if isinstance(value, bool) or not isinstance(value, int | float):

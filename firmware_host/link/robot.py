@@ -25,6 +25,7 @@ does not answer by the next poll is refused for it ("internal error ...").
 from __future__ import annotations
 
 import copy
+import json
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -32,7 +33,12 @@ from typing import Any
 
 import zenoh
 
-from firmware_host.link.commands import CommandError, CommandSpec, parse_command
+from firmware_host.link.commands import (
+    MAX_PAYLOAD_BYTES,
+    CommandError,
+    CommandSpec,
+    parse_command,
+)
 from firmware_host.link.config import LinkConfig, zenoh_message
 from firmware_host.link.encoding import JSON, encode_json
 from firmware_host.link.errors import LinkOpenError
@@ -48,6 +54,16 @@ STATUS_PERIOD_S = 1.0
 LOG_LEVELS = ("debug", "info", "warning", "error", "fatal")
 UNLIMITED_VERBS = frozenset({"estop"})
 """Verbs the rate limit never refuses: another operator's flood must not block an e-stop."""
+
+
+@dataclass(frozen=True)
+class LinkRefusal:
+    """A command for a known verb that :meth:`RobotLink.poll` refused for its arguments
+    (bad JSON, unknown field, wrong type, out of range): for the ``/command`` record."""
+
+    verb: str
+    args: dict[str, Any]  # the payload's JSON object, or {"payload": its text}
+    error: str
 
 
 @dataclass
@@ -124,6 +140,7 @@ class RobotLink:
         self._gates = {s: PeriodGate(config.telemetry_hz.get(s, 0.0)) for s in STREAMS}
         self._next_due = min(g.next_due for g in self._gates.values())
         self._pending: list[LinkQuery] = []
+        self.refusals: list[LinkRefusal] = []  # of the last poll
         self._last_status: Mapping[str, Any] | None = None
         self._next_status = 0.0
         self._closed = False
@@ -187,6 +204,7 @@ class RobotLink:
         passes more, so that it drains a flood as fast as it arrives.
         """
         self._finish_unanswered()
+        self.refusals = []
         now = self._clock()
         commands: list[LinkQuery] = []
         for _ in range(max_queries):
@@ -227,7 +245,11 @@ class RobotLink:
                     f"(bursts of {self._bucket.burst}); not applied, retry later"
                 )
             payload = query.payload.to_bytes() if query.payload is not None else b""
-            args = parse_command(verb, payload, self._spec)
+            try:
+                args = parse_command(verb, payload, self._spec)
+            except CommandError as err:
+                self.refusals.append(LinkRefusal(verb, _sent_args(payload), str(err)))
+                raise
         except CommandError as err:
             self.counters.refused += 1
             self._send_reply(query, {"ok": False, "error": str(err)})
@@ -328,3 +350,18 @@ class RobotLink:
 
     def __exit__(self, *_exc: object) -> None:
         self.close()
+
+
+def _sent_args(payload: bytes) -> dict[str, Any]:
+    """What a refused command carried, for its record: its JSON object, else (not an
+    object, not JSON, or NaN/Infinity, which a record would write as null) its text."""
+    text = payload[:MAX_PAYLOAD_BYTES].decode("utf-8", errors="replace")
+    try:
+        document = json.loads(text, parse_constant=_not_a_number)
+    except ValueError:
+        document = None
+    return document if isinstance(document, dict) else {"payload": text}
+
+
+def _not_a_number(name: str) -> float:
+    raise ValueError(name)

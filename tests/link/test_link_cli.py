@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
@@ -21,25 +22,39 @@ def cli(robot: TestRobot, *argv: str) -> int:
     return main([*argv, "--connect", robot.endpoint])
 
 
-def test_cmd_prints_the_ack_and_exits_zero(robot: TestRobot, capsys: Capture) -> None:
+def test_cmd_prints_one_line_per_ack_and_exits_zero(robot: TestRobot, capsys: Capture) -> None:
     assert cli(robot, "cmd", "gait", "wave") == 0  # the only robot alive is chosen
-    body = json.loads(capsys.readouterr().out)
-    assert body["ok"] is True and body["state"]["gait"] == "wave"
+    out = capsys.readouterr().out
+    assert re.fullmatch(
+        r"hexapod: ok at tick \d+: mode rest, gait wave, speed 1x, amplitude 1x, "
+        r"heading \+0\.00 rad; faults: none\n", out), out
     assert cli(robot, "cmd", "speed", "speed=0.5", "--robot", "hexapod") == 0
-    assert json.loads(capsys.readouterr().out)["state"]["speed"] == 0.5
-    assert cli(robot, "cmd", "heading", "--json", '{"heading": -0.25}') == 0
-    assert json.loads(capsys.readouterr().out)["state"]["heading"] == -0.25
+    assert ", speed 0.5x, " in capsys.readouterr().out
+    assert cli(robot, "cmd", "heading", "--args", '{"heading": -0.25}') == 0
+    assert "heading -0.25 rad; faults: none" in capsys.readouterr().out
     assert cli(robot, "cmd", "walk", "gait=tetrapod", "speed=1.5", "lease=30") == 0
     state = robot.snapshot()["state"]
     assert (state["mode"], state["gait"], state["speed"]) == ("walk", "tetrapod", 1.5)
 
 
+def test_cmd_json_prints_the_reply_as_utf8_json(robot: TestRobot, capsys: Capture) -> None:
+    assert cli(robot, "cmd", "gait", "wave", "--json") == 0
+    body = json.loads(capsys.readouterr().out)
+    assert body["ok"] is True and body["state"]["gait"] == "wave"
+    assert cli(robot, "cmd", "gait", "gait=wavé", "--json") == 1
+    out, err = capsys.readouterr()
+    assert "'wavé'" in out and "\\u" not in out  # real UTF-8, no \u escapes
+    assert json.loads(out)["ok"] is False and err == ""
+
+
 def test_cmd_prints_the_refusal_and_exits_one(robot: TestRobot, capsys: Capture) -> None:
     assert cli(robot, "cmd", "gait", "gait=trott", "--robot", "hexapod") == 1
     out, err = capsys.readouterr()
-    assert json.loads(out) == {
-        "ok": False, "error": "unknown gait 'trott'; known: tripod, tetrapod, wave"}
-    assert "hexapod refused 'gait': unknown gait 'trott'" in err
+    assert out == ""
+    assert err == ("gaitd cmd: hexapod refused 'gait': unknown gait 'trott'; "
+                   "known: tripod, tetrapod, wave\n")
+    assert cli(robot, "cmd", "gait", "tripd") == 1
+    assert capsys.readouterr().err.endswith("wave; did you mean 'tripod'?\n")
     assert cli(robot, "cmd", "speed", "NaN") == 1  # refused by the robot, not the CLI
     assert "NaN is not allowed" in capsys.readouterr().err
     assert robot.snapshot()["applied"] == []
@@ -49,8 +64,8 @@ def test_cmd_prints_the_refusal_and_exits_one(robot: TestRobot, capsys: Capture)
     (["speed", "0.5", "speed=0.6"], "field 'speed' is given twice"),
     (["stop", "now"], "argument 'now' must be key=value"),
     (["speed", "=1"], "has no key before '='"),
-    (["speed", "--json", "[1]"], "--json must be a JSON object"),
-    (["speed", "--json", "{speed"], "--json is not valid JSON"),
+    (["speed", "--args", "[1]"], "--args must be a JSON object"),
+    (["speed", "--args", "{speed"], "--args is not valid JSON"),
     (["gait/x"], "verb 'gait/x' is not a valid key segment"),
 ])
 def test_cmd_usage_errors_exit_two_and_send_nothing(
@@ -113,7 +128,8 @@ def test_watch_of_a_silent_robot_exits_three(robot: TestRobot, capsys: Capture) 
 
 def test_gaitd_cmd_as_a_process_exits_with_the_reply(robot: TestRobot) -> None:
     result = subprocess.run(
-        [sys.executable, "-m", "firmware_host.cli", "cmd", "stand", "--connect", robot.endpoint],
+        [sys.executable, "-m", "firmware_host.cli", "cmd", "stand", "--json",
+         "--connect", robot.endpoint],
         capture_output=True, text=True, timeout=30, check=False,
     )
     assert result.returncode == 0, result.stderr

@@ -78,7 +78,7 @@ def test_refused_commands_do_not_renew_the_lease(
 def hold(robot: TestRobot, lease: float) -> subprocess.Popen[str]:
     return subprocess.Popen(
         [sys.executable, "-m", "firmware_host.cli", "cmd", "walk", f"lease={lease}", "--hold",
-         "--connect", robot.endpoint],
+         "--json", "--connect", robot.endpoint],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
 

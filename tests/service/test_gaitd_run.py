@@ -108,6 +108,7 @@ def test_gaitd_run_stands_walks_records_and_walks_down_on_sigterm(tmp_path: Path
                     "firmware_host.cli",
                     "cmd",
                     "walk",
+                    "--json",
                     "--connect",
                     endpoint,
                     "--robot",

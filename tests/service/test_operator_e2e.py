@@ -72,8 +72,11 @@ class RunningSim:
 
 
 def gaitd(*argv: str) -> subprocess.CompletedProcess[str]:
-    """Run the operator CLI; a generous --timeout, as discovery is slow on a loaded machine."""
+    """Run the operator CLI (``cmd`` with --json, to read its reply); a generous --timeout,
+    as discovery is slow on a loaded machine."""
     timeout = [] if "--timeout" in argv else ["--timeout", "10"]
+    if argv[0] == "cmd":
+        argv = (*argv, "--json")
     return subprocess.run(
         [sys.executable, "-m", "firmware_host.cli", *argv, *timeout],
         capture_output=True,
