@@ -22,7 +22,7 @@ import sys
 from collections.abc import Sequence
 
 from firmware_host import __version__
-from firmware_host.extras import MissingExtraError, missing_extra
+from firmware_host.extras import MissingExtraError, missing_extra, require_for_verb
 
 # verb -> its module; the order here is the order ``gaitd --help`` lists them in.
 VERBS: dict[str, str] = {
@@ -70,6 +70,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     logging.getLogger("can").addHandler(logging.NullHandler())
     verb = next((a for a in argv if not a.startswith("-")), None)
     try:
+        if verb in VERBS:
+            require_for_verb(verb)
         parser = build_parser(verb if verb in VERBS else None)
         args = parser.parse_args(argv)
         if args.verb is None:

@@ -1,27 +1,37 @@
 """Optional parts of gaitd and the pip extra that brings each (pyproject.toml).
 
 The robot needs none of them: ``gaitd run`` and the kinematic ``gaitd sim`` work on the
-base install. The physics twin (``gaitd sim --physics``, ``tune``, ``bench``) needs
-MuJoCo, figures (``plot``, ``bench``) need matplotlib.
+base install (``pip install gaitd``). The physics twin (``gaitd sim --physics``, ``tune``,
+``bench``) needs MuJoCo, extra ``sim``; figures (``plot``, ``bench``) need matplotlib,
+extra ``plot``.
 """
 
 from __future__ import annotations
 
 import importlib.util
 
-EXTRA_OF: dict[str, str] = {"mujoco": "twin", "matplotlib": "figures"}
+EXTRA_OF: dict[str, str] = {"mujoco": "sim", "matplotlib": "plot"}
+VERB_NEEDS: dict[str, tuple[str, ...]] = {
+    "plot": ("matplotlib",),
+    "tune": ("mujoco", "matplotlib"),  # the twin's episodes, the fitness plot (Fig. 16)
+    "bench": ("mujoco", "matplotlib"),  # the twin's runs, the report's figures
+}
+"""What a verb imports it cannot run without (``gaitd sim`` needs MuJoCo only with
+``--physics``: it asks :func:`require` itself)."""
 
 
 class MissingExtraError(RuntimeError):
-    """An optional package is not installed; the message says how to install it."""
+    """Optional packages are not installed; the message says how to install them."""
 
-    def __init__(self, module: str, needed_for: str) -> None:
-        extra = EXTRA_OF[module]
+    def __init__(self, modules: str | tuple[str, ...], needed_for: str) -> None:
+        names = (modules,) if isinstance(modules, str) else modules
+        extras = ",".join(EXTRA_OF[m] for m in names)
+        which = " and ".join(names)
+        verb = "is" if len(names) == 1 else "are"
         super().__init__(
-            f"{needed_for} needs {module}, which is not installed: "
-            f"pip install 'gaitd[{extra}]'"
+            f"{needed_for} needs {which}, which {verb} not installed: pip install 'gaitd[{extras}]'"
         )
-        self.module = module
+        self.modules = names
 
 
 def missing_extra(err: ModuleNotFoundError, needed_for: str) -> MissingExtraError | None:
@@ -31,8 +41,14 @@ def missing_extra(err: ModuleNotFoundError, needed_for: str) -> MissingExtraErro
     return MissingExtraError(top, needed_for) if top in EXTRA_OF else None
 
 
-def require(module: str, needed_for: str) -> None:
-    """Raise :class:`MissingExtraError` unless ``module`` can be imported (checked without
-    importing it, before a child process would fail on it)."""
-    if importlib.util.find_spec(module) is None:
-        raise MissingExtraError(module, needed_for)
+def require(*modules: str, needed_for: str) -> None:
+    """Raise :class:`MissingExtraError` naming every one of ``modules`` that cannot be
+    imported (checked without importing them, before a child process would fail on one)."""
+    missing = tuple(m for m in modules if importlib.util.find_spec(m) is None)
+    if missing:
+        raise MissingExtraError(missing, needed_for)
+
+
+def require_for_verb(verb: str) -> None:
+    """:func:`require` what ``verb`` needs (:data:`VERB_NEEDS`), before it is imported."""
+    require(*VERB_NEEDS.get(verb, ()), needed_for=f"gaitd {verb}")

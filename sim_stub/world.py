@@ -280,7 +280,7 @@ def _plant(spec: WorldSpec, n_joints: int) -> Plant:
     if len(spec.joint_limits) != n_joints:
         raise ValueError(f"the mujoco plant needs limits for all {n_joints} joints, "
                          f"got {len(spec.joint_limits)}")
-    # Imported here: MuJoCo is the optional "twin" extra, and the kinematic world needs none.
+    # Imported here: MuJoCo is the optional "sim" extra, and the kinematic world needs none.
     from sim_stub.twin.model import build_twin  # noqa: PLC0415
     from sim_stub.twin.plant import TwinPlant  # noqa: PLC0415
 

@@ -68,10 +68,18 @@ def test_a_verb_imports_only_what_it_runs_on() -> None:
 def test_a_missing_extra_is_named_with_its_install_command() -> None:
     rc, err, _ = _modules_after(["bench", "paper", "--help"], blocked=("mujoco",))
     assert rc == 2
-    assert "needs mujoco, which is not installed: pip install 'gaitd[twin]'" in err
+    assert "needs mujoco, which is not installed: pip install 'gaitd[sim]'" in err
     assert "Traceback" not in err
     rc, err, _ = _modules_after(["plot", "--help"], blocked=("matplotlib",))
-    assert rc == 2 and "pip install 'gaitd[figures]'" in err and "Traceback" not in err
+    assert rc == 2 and "pip install 'gaitd[plot]'" in err and "Traceback" not in err
+    rc, err, _ = _modules_after(["tune", "--help"], blocked=("mujoco", "matplotlib"))
+    assert rc == 2 and "Traceback" not in err
+    assert err.strip() == (
+        "gaitd: gaitd tune needs mujoco and matplotlib, which are not installed: "
+        "pip install 'gaitd[sim,plot]'")
+    rc, err, _ = _modules_after(["bench", "push", "--help"], blocked=("matplotlib",))
+    assert rc == 2 and err.strip().endswith("needs matplotlib, which is not installed: "
+                                            "pip install 'gaitd[plot]'")
 
 
 def test_sim_without_the_twin_runs_kinematic_and_refuses_physics_clearly() -> None:
@@ -81,5 +89,5 @@ def test_sim_without_the_twin_runs_kinematic_and_refuses_physics_clearly() -> No
     assert rc == 2
     assert err.strip() == (
         "gaitd sim: gaitd sim --physics needs mujoco, which is not installed: "
-        "pip install 'gaitd[twin]'"
+        "pip install 'gaitd[sim]'"
     )

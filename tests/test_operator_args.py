@@ -4,6 +4,7 @@ one line that says what would work (issue 14, "The operator's rough edges")."""
 from __future__ import annotations
 
 import re
+import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -120,3 +121,17 @@ def test_python_can_warnings_do_not_reach_stderr(tmp_path: Path) -> None:
         "gaitd run: bus leg0: cannot open CAN socketcand:can0: connect_to_server: Failed to "
         "connect server for 10000 ms"
     ]
+
+
+def test_a_port_in_use_says_how_to_pick_another(capsys: pytest.CaptureFixture[str]) -> None:
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        assert main(["sim", "--listen", f"tcp/127.0.0.1:{port}"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert "Address already in use" in err and len(err.splitlines()) == 1
+    assert err.endswith(
+        f"; another program (a second gaitd?) listens there: pick another port with "
+        f"--listen tcp/127.0.0.1:{port + 1}, and give operators --connect tcp/127.0.0.1:{port + 1}"
+    )

@@ -184,9 +184,10 @@ class RobotLink:
             session = zenoh.open(config.zenoh_config())
         except zenoh.ZError as err:
             listen = ", ".join(config.listen or ()) or "the config file's endpoints"
+            message = zenoh_message(err)
             raise LinkOpenError(
                 f"cannot open the Zenoh session of robot {config.keys.robot_id!r} "
-                f"(listen {listen}): {zenoh_message(err)}"
+                f"(listen {listen}): {message}{_in_use_hint(message, config.listen or ())}"
             ) from err
         try:
             return cls(session, config, spec, clock)
@@ -350,6 +351,20 @@ class RobotLink:
 
     def __exit__(self, *_exc: object) -> None:
         self.close()
+
+
+def _in_use_hint(message: str, listen: tuple[str, ...]) -> str:
+    """How to pick another port when Zenoh says the one asked for is taken (another gaitd
+    there, most often): the same endpoint one port up, e.g. ``--listen tcp/127.0.0.1:7448``."""
+    if "Address already in use" not in message:
+        return ""
+    taken = next((e for e in listen if e.rpartition(":")[2] in message), None)
+    example = "tcp/127.0.0.1:7448"
+    if taken is not None:
+        head, _, port = taken.rpartition(":")
+        example = f"{head}:{int(port) + 1}" if port.isdigit() and int(port) < 65535 else example
+    return (f"; another program (a second gaitd?) listens there: pick another port with "
+            f"--listen {example}, and give operators --connect {example}")
 
 
 def _sent_args(payload: bytes) -> dict[str, Any]:

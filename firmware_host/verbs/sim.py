@@ -187,7 +187,7 @@ def _checked(args: argparse.Namespace) -> tuple[RobotDescription, str]:
     if args.terrain not in TERRAINS and not args.physics:
         raise ValueError(f"--terrain {args.terrain} needs --physics")
     if args.physics:
-        require("mujoco", "gaitd sim --physics")
+        require("mujoco", needed_for="gaitd sim --physics")
     if not args.no_network:
         LinkConfig.from_description(
             description.zenoh, description.robot_id, robot_link_overrides(args), Path(path)
