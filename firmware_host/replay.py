@@ -45,6 +45,7 @@ class VerifyResult:
     ticks: int  # ticks in the file
     replayed: int  # ticks on which the controller ran and was compared
     mismatch: Mismatch | None
+    not_stepped: Mapping[str, int]  # mode -> ticks in it on which the controller did not run
 
 
 def verify(recording: Recording) -> VerifyResult:
@@ -67,8 +68,10 @@ def verify(recording: Recording) -> VerifyResult:
     joint_names = recording.layout.joint_names
     leg_names = recording.layout.leg_names
     replayed = 0
+    not_stepped: dict[str, int] = {}
     for k, record in enumerate(records(recording)):
         if not record.stepped:
+            not_stepped[record.mode] = not_stepped.get(record.mode, 0) + 1
             continue
         out = locomotion.step(record.dt, record.command, record.attitude)
         if k == 0:
@@ -94,8 +97,9 @@ def verify(recording: Recording) -> VerifyResult:
                         float(recorded[i]),
                         float(again[i]),
                     ),
+                    not_stepped,
                 )
-    return VerifyResult(len(ticks.tick), replayed, None)
+    return VerifyResult(len(ticks.tick), replayed, None, not_stepped)
 
 
 def records(recording: Recording) -> Iterator[TickRecord]:

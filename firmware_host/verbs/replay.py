@@ -62,10 +62,19 @@ def run(args: argparse.Namespace) -> int:
     if result.mismatch is not None:
         print(f"gaitd replay: {args.file}: {result.mismatch}", file=sys.stderr)
         return 1
-    print(
-        f"{args.file}: {result.replayed} controller ticks of {result.ticks} replayed, all identical"
-    )
+    print(f"{args.file}: {result.replayed} controller ticks of {result.ticks} replayed, "
+          f"all identical{not_replayed(result.not_stepped)}")
     return 0
+
+
+def not_replayed(not_stepped: Mapping[str, int]) -> str:
+    """``"; 203 ticks in init/standup/rest are not controller ticks (...)"``, or ``""``."""
+    if not not_stepped:
+        return ""
+    modes = "/".join(not_stepped)
+    return (f"; {sum(not_stepped.values())} ticks in {modes} are not controller ticks (the "
+            "controller runs while standing, walking and stopping; the others ramp a pose or "
+            "hold one)")
 
 
 def _publish(args: argparse.Namespace, recording: Any) -> int:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -15,6 +16,7 @@ from mcap.writer import Writer
 from simrun import tolerant_copy
 
 from firmware_host.cli import main
+from firmware_host.verbs.replay import not_replayed
 from firmware_host.verbs.tune import with_feedback
 
 
@@ -116,7 +118,15 @@ def test_recorded_sim_run_is_valid_replays_exactly_and_catches_a_change(
         assert checked > 200
 
     assert main(["replay", str(path), "--verify"]) == 0
-    assert "all identical" in capsys.readouterr().out
+    said = capsys.readouterr().out
+    found = re.fullmatch(
+        rf"{re.escape(str(path))}: (\d+) controller ticks of (\d+) replayed, all identical; "
+        r"(\d+) ticks in ([a-z/]+) are not controller ticks \(the controller runs while "
+        r"standing, walking and stopping; the others ramp a pose or hold one\)\n", said)
+    assert found, said
+    replayed, total, other = (int(found.group(i)) for i in (1, 2, 3))
+    assert replayed + other == total and replayed > 0 and other > 0
+    assert {"init", "standup", "rest"} <= set(found.group(4).split("/"))
 
     doctored = tmp_path / "doctored.mcap"
     tick = _alter_attitude(path, doctored)
@@ -129,3 +139,10 @@ def test_replay_of_a_missing_file_is_a_clear_error(
 ) -> None:
     assert main(["replay", str(tmp_path / "none.mcap"), "--verify"]) == 2
     assert "none.mcap" in capsys.readouterr().err
+
+
+def test_verify_says_which_ticks_it_did_not_replay_and_why() -> None:
+    assert not_replayed({}) == ""
+    assert not_replayed({"init": 3, "standup": 100, "rest": 100}) == (
+        "; 203 ticks in init/standup/rest are not controller ticks (the controller runs "
+        "while standing, walking and stopping; the others ramp a pose or hold one)")
