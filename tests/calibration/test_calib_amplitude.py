@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -132,14 +133,52 @@ def test_gaitd_calibrate_amplitudes_prints_strides_clearances_and_designs(
     assert tripod.split()[2:4] == [f"{math.asin(0.25 * 0.1 / 0.12):.4f}",
                                    f"{math.asin(0.25 * 0.1 / 0.12) / 0.05:.3f}"]
     assert main(["calibrate", "amplitudes", "--robot", "hexapod", "--step-length", "1.0",
-                 "--clearance", "0.03"]) == 0
-    assert "cannot: a stride of 1.0 m" in capsys.readouterr().out
+                 "--clearance", "0.03"]) == 2
+    out, err = capsys.readouterr()
+    assert "cannot: a stride of 1.0 m" in out
+    assert err.startswith("gaitd calibrate amplitudes: S = 1 m, H = 0.03 m cannot be made by "
+                          "tripod, tetrapod, wave: a stride of 1.0 m")
+
+
+@pytest.mark.parametrize(("robot", "gait"), [("hexapod", "tripod"), ("quadruped", "walk")])
+def test_gaitd_calibrate_amplitudes_writes_the_design_into_a_copy(
+        robot: str, gait: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "designed.toml"
+    assert main(["calibrate", "amplitudes", "--robot", robot, "--step-length", "0.12",
+                 "--clearance", "0.025", "--gait", gait, "--out", str(out)]) == 0
+    assert f"{gait}: joint scales thigh " in capsys.readouterr().out
+    # The copy walks the gait with the designed stride and clearance (the first table) ...
+    assert main(["calibrate", "amplitudes", "--config", str(out), "--gait", gait]) == 0
+    row = next(line for line in capsys.readouterr().out.splitlines()
+               if line.startswith(f"{gait} "))
+    assert (row.split()[5], row.split()[8]) == ("0.1200", "0.0250")
+    # ... and differs from the shipped description in joint scales only.
+    shipped = shipped_description_path(robot).read_text().splitlines()
+    written = out.read_text().splitlines()
+    assert len(written) >= len(shipped)
+    assert [line for line in written if not line.startswith("scale = ")] == [
+        line for line in shipped if not line.startswith("scale = ")]
+    assert main(["check-config", str(out)]) == 0
+
+
+def test_gaitd_calibrate_amplitudes_writes_nothing_for_an_impossible_design(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "designed.toml"
+    assert main(["calibrate", "amplitudes", "--step-length", "0.5", "--clearance", "0.03",
+                 "--gait", "wave", "--out", str(out)]) == 2
+    assert "cannot be made by wave: a stride of 0.5 m" in capsys.readouterr().err
+    assert not out.exists()
 
 
 @pytest.mark.parametrize(("argv", "message"), [
     (["--step-length", "0.1"], "give --step-length and --clearance together"),
     (["--step-length", "-0.1", "--clearance", "0.02"], "--step-length must be a positive"),
     (["--config", "/nonexistent.toml"], "cannot read the file"),
+    (["--gait", "tripd"], "--gait: unknown gait 'tripd'; known gaits: tripod, tetrapod, wave; "
+                          "did you mean 'tripod'?"),
+    (["--gait", "tripod", "--out", "x.toml"], "--out needs --gait, --step-length and --clearance"),
+    (["--gait", "tripod", "--step-length", "0.1", "--clearance", "0.03", "--out",
+      "/nonexistent/x.toml"], "no directory /nonexistent for --out"),
 ])
 def test_gaitd_calibrate_amplitudes_refuses_bad_requests(
         argv: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:
