@@ -3,8 +3,11 @@
 ``scan`` · ``read`` · ``set-id`` · ``move`` · ``load`` / ``unload`` · ``offset`` · ``limits``
 talk to one port (``--port``: device path or pyserial URL) through
 ``drivers.lx224.bringup``; ``sim`` serves simulated servos a person can point them at.
-Output is for a person, or one JSON object with ``--json``. Nothing is written to a servo
-unless the tool's arguments ask for it. Exit codes: 0 done, 1 a servo did not answer, the
+Output is for a person, or with ``--json`` one JSON object of one shape for every tool,
+failures included: ``{"ok": bool, "tool": "scan", "port": URL, "result": {...}}``, or
+``{"ok": false, "tool", "port", "error": "what went wrong"}``. ``scan`` and ``read --all``
+show their progress over the IDs on stderr. Nothing is written to a servo unless the
+tool's arguments ask for it. Exit codes: 0 done, 1 a servo did not answer, the
 answer was garbled (duplicate ID) or a write did not verify, 2 bad arguments or no port.
 """
 
@@ -13,9 +16,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict
-from typing import Any
+from typing import Any, TextIO
 
 from drivers.errors import (
     DeviceInitError,
@@ -29,8 +32,9 @@ from drivers.lx224.protocol import POSITION_MAX, UNIT_DEG, deg_to_units, units_t
 from drivers.lx224.wire import MAX_SERVO_ID
 from firmware_host.verbs import servo_sim
 
-Result = tuple[dict[str, Any], str]
+Result = tuple[dict[str, Any], str]  # the JSON result ("ok": False if it failed), the text
 Tool = Callable[[LX224Link, argparse.Namespace], Result]
+PROGRESS_EVERY = 32  # IDs between progress lines when stderr is not a terminal
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -135,22 +139,51 @@ def _runner(tool: Tool) -> Callable[[argparse.Namespace], int]:
             with LX224Link(args.port, baud=args.baud, timeout=args.timeout) as link:
                 payload, text = tool(link, args)
         except DeviceNotAvailableError as err:
-            print(f"{name}: {err}", file=sys.stderr)
-            return 2
+            return _failed(args, name, str(err), 2)
         except ValueError as err:
-            print(f"{name}: {err}; nothing written", file=sys.stderr)
-            return 2
+            return _failed(args, name, f"{err}; nothing written", 2)
         except (DeviceTimeoutError, DeviceInitError, DeviceIOError) as err:
-            print(f"{name}: {err}", file=sys.stderr)
-            return 1
-        print(json.dumps(payload) if args.json else text)
-        return 0 if payload.get("ok", True) else 1
+            return _failed(args, name, str(err), 1)
+        ok = bool(payload.pop("ok", True))
+        if args.json:
+            print(json.dumps({"ok": ok, "tool": args.tool, "port": args.port,
+                              "result": payload}, ensure_ascii=False))
+        else:
+            print(text)
+        return 0 if ok else 1
 
     return run
 
 
+def _failed(args: argparse.Namespace, name: str, error: str, code: int) -> int:
+    """Say why ``name`` failed (as JSON with --json) and return its exit code."""
+    if args.json:
+        print(json.dumps({"ok": False, "tool": args.tool, "port": args.port, "error": error},
+                         ensure_ascii=False))
+    else:
+        print(f"{name}: {error}", file=sys.stderr)
+    return code
+
+
+def scan_ids(link: LX224Link, ids: Sequence[int], stream: TextIO) -> list[bringup.ScanEntry]:
+    """:func:`bringup.scan` of ``ids``, one ID at a time, with its progress on ``stream``:
+    a line redrawn in place on a terminal, else a line every :data:`PROGRESS_EVERY` IDs
+    (a scan of all 254 takes ~8 s at the default timeout, most of it silence)."""
+    found: list[bringup.ScanEntry] = []
+    tty = stream.isatty()
+    for n, servo_id in enumerate(ids, start=1):
+        found += bringup.scan(link, [servo_id])
+        if tty or n % PROGRESS_EVERY == 0 or n == len(ids):
+            line = (f"scanning {link.url}: ID {servo_id} ({n}/{len(ids)}), "
+                    f"{len(found)} answered")
+            end = "\n" if not tty or n == len(ids) else ""
+            stream.write(("\r\x1b[K" if tty else "") + line + end)
+            stream.flush()
+    return found
+
+
 def _scan(link: LX224Link, args: argparse.Namespace) -> Result:
-    found = bringup.scan(link, args.ids)
+    found = scan_ids(link, args.ids, sys.stderr)
     good = [e for e in found if not e.garbled]
     garbled = [e.servo_id for e in found if e.garbled]
     lines = [f"{'ID':>3}  {'position':>8}  {'supply':>8}  {'temp':>5}"]
@@ -166,7 +199,6 @@ def _scan(link: LX224Link, args: argparse.Namespace) -> Result:
         ]
     payload = {
         "ok": bool(good) and not garbled,
-        "port": link.url,
         "servos": [asdict(e) for e in good],
         "duplicates": garbled,
     }
@@ -175,13 +207,13 @@ def _scan(link: LX224Link, args: argparse.Namespace) -> Result:
 
 def _read(link: LX224Link, args: argparse.Namespace) -> Result:
     if args.all:
-        ids = [e.servo_id for e in bringup.scan(link, args.ids) if not e.garbled]
+        ids = [e.servo_id for e in scan_ids(link, args.ids, sys.stderr) if not e.garbled]
         if not ids:
             raise DeviceTimeoutError(f"no servo answered on {link.url} (IDs {_ranges(args.ids)})")
     else:
         ids = [args.id]
     infos = [bringup.read_info(link, i) for i in ids]
-    return {"port": link.url, "servos": [asdict(i) for i in infos]}, "\n\n".join(
+    return {"servos": [asdict(i) for i in infos]}, "\n\n".join(
         _describe(i) for i in infos
     )
 

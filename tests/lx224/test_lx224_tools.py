@@ -29,7 +29,11 @@ def gaitd(capsys: pytest.CaptureFixture[str], tool: str, *argv: str) -> tuple[in
 
 
 def as_json(out: str) -> Any:
-    return json.loads(out)
+    """The ``result`` of a tool's --json answer, after checking the shape every tool uses."""
+    answer = json.loads(out)
+    assert set(answer) == {"ok", "tool", "port", "result"}, answer
+    assert isinstance(answer["ok"], bool) and isinstance(answer["tool"], str)
+    return answer["result"]
 
 
 def test_scan_lists_the_servos_that_answer(make_sim: MakeSim, capsys: Any) -> None:
@@ -43,6 +47,32 @@ def test_scan_lists_the_servos_that_answer(make_sim: MakeSim, capsys: Any) -> No
     assert code == 0 and "612" in out and "11.10 V" in out
     assert sim.frames_heard == (6 + 3 * 2) + (2 + 2 * 2), "reads only: 1 per ID, 2 more if found"
     assert not any(s.loaded for s in sim.servos)
+
+
+def test_scan_shows_its_progress_over_the_ids_on_stderr(make_sim: MakeSim, capsys: Any) -> None:
+    sim = make_sim([3, 40])
+    code, out, err = gaitd(capsys, "scan", "--port", sim.port, "--ids", "1-70", "--json")
+    assert code == 0 and [s["servo_id"] for s in as_json(out)["servos"]] == [3, 40]
+    assert err.splitlines() == [
+        f"scanning {sim.port}: ID 32 (32/70), 1 answered",
+        f"scanning {sim.port}: ID 64 (64/70), 2 answered",
+        f"scanning {sim.port}: ID 70 (70/70), 2 answered",
+    ]
+
+
+@pytest.mark.parametrize(("argv", "code", "error"), [
+    (["read", "--id", "9"], 1, "servo 9"),
+    (["move", "--id", "3", "--degrees", "150"], 2, "150.0° is outside the servo's -120..120°; "
+                                                   "nothing written"),
+])
+def test_a_failure_with_json_has_the_same_shape(
+        make_sim: MakeSim, capsys: Any, argv: list[str], code: int, error: str) -> None:
+    sim = make_sim([3])
+    got, out, err = gaitd(capsys, argv[0], "--port", sim.port, *argv[1:], "--json")
+    answer = json.loads(out)
+    assert got == code and err == ""
+    assert (answer["ok"], answer["tool"], answer["port"]) == (False, argv[0], sim.port)
+    assert set(answer) == {"ok", "tool", "port", "error"} and error in answer["error"]
 
 
 def test_scan_of_an_empty_bus_says_so(make_sim: MakeSim, capsys: Any) -> None:
