@@ -8,6 +8,7 @@ every position (issue 11 item 6). Opening and arming may block; nothing else her
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -22,7 +23,7 @@ from drivers.lx224.joints import ServoJoint
 from drivers.mit_can.driver import MitCanDriver
 from drivers.mit_can.models import MotorJoint
 from firmware_host.description.model import BusDescription, JointDescription, RobotDescription
-from firmware_host.hardware import BusSilence, Hardware, JointBus, PoseSource
+from firmware_host.hardware import BusSilence, Hardware, JointBus, JointHealth, PoseSource
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -128,6 +129,14 @@ class MitJointBus:
         return BusSilence(
             *self.driver.reply_times(), f"bus {self.name} off" if self.driver.bus_off else None
         )
+
+    def health(self) -> list[JointHealth]:
+        """Per motor: its temperature (8-byte replies only); MIT replies carry no voltage."""
+        return [
+            JointHealth(None if m.temperature is None else float(m.temperature), None,
+                        m.missed, m.responding)
+            for m in self.driver.health.motors
+        ]
 
     def close(self) -> None:
         try:
@@ -238,5 +247,17 @@ class LxJointBus:
             None if error is None else f"port {self.driver.url}: {error}",
         )
 
+    def health(self) -> list[JointHealth]:
+        """Per servo: temperature and supply as last read (None before), missed replies."""
+        return [
+            JointHealth(_known(s.temperature_c), _known(s.voltage_mv / 1000.0),
+                        s.replies_missed, s.responding)
+            for s in self.driver.health
+        ]
+
     def close(self) -> None:
         self.driver.close()
+
+
+def _known(value: float) -> float | None:
+    return None if math.isnan(value) else float(value)

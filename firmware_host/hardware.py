@@ -28,7 +28,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from types import TracebackType
-from typing import NamedTuple, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -82,6 +82,15 @@ class BusSilence(NamedTuple):
     fault: str | None  # the whole bus is gone, and why
 
 
+class JointHealth(NamedTuple):
+    """One joint as its driver last saw it: for the operator's eyes, not the fault rule."""
+
+    temperature_c: float | None  # None: the device has not said (or cannot)
+    voltage_v: float | None
+    missed: int  # replies missed since the bus opened
+    responding: bool
+
+
 class JointBus(Protocol):
     """One bus of joints, adapted to what the loop needs (see ``firmware_host.buses``)."""
 
@@ -98,6 +107,7 @@ class JointBus(Protocol):
     def positions(self) -> FloatArray: ...
     def last_seen(self) -> FloatArray: ...  # per joint, time of the latest reply [s]
     def silence(self) -> BusSilence: ...
+    def health(self) -> list[JointHealth]: ...  # per joint, in bus order
     def close(self) -> None: ...
 
 
@@ -279,6 +289,17 @@ class Hardware:
         return self._pose
 
     # ---------------------------------------------------------------- life cycle
+    def joint_health(self) -> dict[str, list[Any]]:
+        """Every joint's :class:`JointHealth`, in the description's joint order, as lists
+        by field (``name``, ``temperature_c``, ...): the ``telemetry/health`` payload."""
+        by_joint: list[JointHealth | None] = [None] * self.n_joints
+        for bus in self.buses:
+            for index, health in zip(bus.indices, bus.health(), strict=True):
+                by_joint[int(index)] = health
+        joints = [h if h is not None else JointHealth(None, None, 0, False) for h in by_joint]
+        return {"name": [j.name for j in self.description.joints],
+                **{field: [getattr(h, field) for h in joints] for field in JointHealth._fields}}
+
     def close(self) -> None:
         """Disarm and close every device; safe to call twice."""
         for bus in self.buses:

@@ -94,6 +94,7 @@ def run_service(
         report = apply_realtime(rt.priority, rt.lock_memory, rt.freeze_gc)
         if report.warning:
             links.log(0.0, "warning", report.warning)
+        links.health = hardware.joint_health
         service = Service(description, hardware, locomotion, links, device_pids=device_pids)
         return service.run(duration=duration, script=script)
 

@@ -23,6 +23,7 @@ from firmware_host.telemetry import (
     LEG_STREAM,
     TICK_STREAMS,
     Payload,
+    health_payload,
     loop_payload,
     recorded_command,
     status_payload,
@@ -65,6 +66,8 @@ class ServiceLinks:
         self._recorded: object = None
         self._recorded_stepped = False
         self._recorded_fields: Payload = {}
+        # Per-joint health for ``telemetry/health`` (the hardware's, set once it is open).
+        self.health: Callable[[], Payload] | None = None
         # The status payload and what it was built from, rebuilt only when that changes.
         self._status_of: tuple[object, object, object] = (None, None, None)
         self._status: Payload = {}
@@ -115,6 +118,8 @@ class ServiceLinks:
                 if link.due("loop", now):
                     snapshot = loop.snapshot()
                     link.publish("loop", loop_payload(record.tick, snapshot, overruns_total), now)
+                if self.health is not None and link.due("health", now):
+                    link.publish("health", health_payload(record.tick, self.health()), now)
             link.status(self._status_payload(record), now)
         if self.recorder is not None:
             self._record(self.recorder, record)

@@ -100,6 +100,14 @@ LEG_STREAM = "cpg"
 """The one stream that needs the record's leg states."""
 
 
+def health_payload(tick: int, health: Payload) -> Payload:
+    """``telemetry/health``: per joint, as its driver last saw it (``gaitd watch``):
+    ``temperature_c`` [°C], ``voltage_v`` [V] (null where the device does not say),
+    ``missed`` replies since start, ``responding`` now
+    (:meth:`firmware_host.hardware.Hardware.joint_health`)."""
+    return {"tick": tick, **health}
+
+
 def loop_payload(tick: int, snapshot: LoopSnapshot, overruns_total: int) -> Payload:
     """``telemetry/loop``: loop statistics of the last second (live only: a recording
     keeps each tick's lateness, not the loop's work time)."""

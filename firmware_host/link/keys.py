@@ -17,7 +17,7 @@ import re
 from dataclasses import dataclass
 
 DEFAULT_PREFIX = "gaitd"
-STREAMS: tuple[str, ...] = ("joints", "imu", "cpg", "loop")
+STREAMS: tuple[str, ...] = ("joints", "imu", "cpg", "loop", "health")
 
 _SEGMENT = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
 

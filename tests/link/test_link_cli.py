@@ -107,10 +107,10 @@ def test_watch_once_shows_mode_gait_attitude_legs_loop_and_faults(
     frame = capsys.readouterr().out
     assert frame.startswith("hexapod  ALIVE  tick ")
     assert "mode walk  gait tripod" in frame
-    assert "command   speed 1  amplitude 1  heading 0" in frame
-    assert "attitude  roll +0.010  pitch -0.020  yaw +0.300 rad" in frame
+    assert "command   speed 1.00x  amplitude 1.00x  heading +0.0°" in frame
+    assert "attitude  roll +0.6°  pitch -1.1°  yaw +17.2°" in frame
     assert "leg            FL     ML     RL     FR     MR     RR" in frame
-    assert "phase" in frame and "support" in frame
+    assert "phase °" in frame and "support" in frame
     assert "loop      rate_hz 250  lateness_us p50" in frame and "overruns 0" in frame
     assert "faults    none" in frame
 
@@ -148,9 +148,9 @@ def test_watch_renders_the_flat_payloads_too() -> None:
     }
     frame = render(view, now=1.0)
     assert frame.splitlines()[0] == "quadruped  ALIVE  tick 42  mode walk  gait trot"
-    assert "command   speed 0.8  amplitude 1  heading 0" in frame
-    assert "attitude  roll +0.100  pitch +0.000  yaw -0.200 rad  (stale)" in frame
-    assert "phase        0.00   0.72   1.00   2.00" in frame  # wrapped to [0, 2π)
+    assert "command   speed 0.80x  amplitude 1.00x  heading +0.0°" in frame
+    assert "attitude  roll +5.7°  pitch +0.0°  yaw -11.5°  (stale)" in frame
+    assert "phase °         0     41     57    115" in frame  # wrapped to [0, 360)
     assert "support         #      .      #      ." in frame
-    assert "loop      ticks 250  lateness_p99_us 310.5" in frame
+    assert "loop      ticks 250  late p99 310 µs" in frame
     assert "faults    FL_knee silent" in frame

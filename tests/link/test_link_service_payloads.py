@@ -113,9 +113,9 @@ def test_service_links_send_the_same_messages_as_the_plain_loop(
     sent, expected = (_take(s) for s in subscribers)
     for s in subscribers:
         s.undeclare()
-    assert set(expected) == {f"gaitd/hexapod/telemetry/{s}" for s in STREAMS} | {
-        "gaitd/hexapod/status"
-    }
+    # health comes from the hardware (ServiceLinks.health), not from the tick records
+    assert set(expected) == {f"gaitd/hexapod/telemetry/{s}" for s in STREAMS
+                             if s != "health"} | {"gaitd/hexapod/status"}
     for key, messages in expected.items():
         assert sent.get(key) == messages, key
     statuses = [(s["mode"], s["speed"], len(s["faults"])) for s in expected["gaitd/hexapod/status"]]
