@@ -23,6 +23,7 @@ attitude), so ``gains`` must be None.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Literal
 
@@ -33,7 +34,7 @@ from controllers.gaits import GaitPreset, gaits_for
 from controllers.layout import RobotLayout, hexapod_layout, quadruped_layout
 from controllers.locomotion import FeedbackGains, GaitCommand, Locomotion
 from controllers.matsuoka import Matsuoka
-from sim_stub.geometry import LegJoints, build_legs
+from sim_stub.geometry import Body, LegJoints, PdJoint, Servo, build_legs
 from sim_stub.twin.batch import TwinBatch
 from sim_stub.twin.model import TIMESTEP, TwinModel, build_twin
 
@@ -58,6 +59,20 @@ def shipped_gaits(robot: Robot) -> dict[str, GaitPreset]:
     for gait, gains in SHIPPED_FEEDBACK[robot].items():
         gaits[gait] = replace(gaits[gait], gains=gains)
     return gaits
+
+
+@dataclass(frozen=True)
+class DescribedRobot:
+    """A robot described by a file rather than shipped (``gaitd tune --config``): its
+    kind, the controller's layout and gait presets, its control rate [Hz] and the twin's
+    body and actuators, all as the service builds them from the description."""
+
+    kind: Robot
+    layout: RobotLayout
+    gaits: Mapping[str, GaitPreset]
+    rate_hz: float
+    body: Body | None = None
+    actuator: Servo | Mapping[int, PdJoint] | None = None
 
 
 @dataclass(frozen=True)
@@ -91,9 +106,11 @@ def layout_of(robot: Robot) -> RobotLayout:
 
 
 def twin_of(robot: Robot, layout: RobotLayout, terrain: str = "flat", seed: int = 0,
-            relief: float | None = None) -> TwinModel:
+            relief: float | None = None, *, body: Body | None = None,
+            actuator: Servo | Mapping[int, PdJoint] | None = None) -> TwinModel:
     """The twin of ``layout``: its legs, joint ranges and neutral poses; ``seed`` and
-    ``relief`` [m] shape rough ground (:func:`sim_stub.twin.model.build_twin`)."""
+    ``relief`` [m] shape rough ground; ``body`` and ``actuator`` a description's (default
+    the shipped robot's) (:func:`sim_stub.twin.model.build_twin`)."""
     index = {j.name: i for i, j in enumerate(layout.joints)}
     legs = []
     for leg in layout.legs:
@@ -110,30 +127,37 @@ def twin_of(robot: Robot, layout: RobotLayout, terrain: str = "flat", seed: int 
         ))
     limits = {i: (j.lower, j.upper) for i, j in enumerate(layout.joints)}
     return build_twin(robot, build_legs(robot, legs), limits, len(layout.joints),
-                      terrain=terrain, seed=seed, relief=relief)
+                      body=body, actuator=actuator, terrain=terrain, seed=seed, relief=relief)
 
 
-def run_episodes(robot: Robot, gait: str, gains: FeedbackGains | None, batch: int,  # noqa: PLR0917
-                 duration: float, seed: int = 0, terrain: str = "flat", feedback: bool = True,
+def run_episodes(robot: Robot | DescribedRobot, gait: str, gains: FeedbackGains | None,  # noqa: PLR0917
+                 batch: int, duration: float, seed: int = 0, terrain: str = "flat",
+                 feedback: bool = True,
                  controller: Literal["gdcpg", "matsuoka"] = "gdcpg") -> EpisodeResult:
-    """Run ``batch`` closed-loop episodes of ``duration`` [s] (module docstring)."""
-    layout = layout_of(robot)
+    """Run ``batch`` closed-loop episodes of ``duration`` [s] (module docstring) of a
+    shipped robot, or of a :class:`DescribedRobot`."""
+    described = robot if isinstance(robot, DescribedRobot) else None
+    kind = robot.kind if isinstance(robot, DescribedRobot) else robot
+    layout = described.layout if described is not None else layout_of(kind)
     if controller not in ("gdcpg", "matsuoka"):
         raise ValueError(f"unknown controller {controller!r}; known: gdcpg, matsuoka")
     if controller == "matsuoka" and gains is not None:
         raise ValueError("the Matsuoka baseline has no feedback gains; pass gains=None")
     if not isinstance(batch, int) or isinstance(batch, bool) or batch < 1:
         raise ValueError(f"batch must be a positive integer, got {batch!r}")
-    rate = CONTROL_RATE_HZ[robot]
+    rate = described.rate_hz if described is not None else CONTROL_RATE_HZ[kind]
     ticks = round(duration * rate) if isinstance(duration, int | float) else 0
     if not ticks > 0:
         raise ValueError(f"duration must cover at least one control tick (1/{rate:g} s), "
                          f"got {duration!r}")
-    gaits = shipped_gaits(robot)
+    gaits = dict(described.gaits) if described is not None else shipped_gaits(kind)
     loco: Locomotion | Matsuoka = (
         Matsuoka(layout, gaits, batch, gait=gait) if controller == "matsuoka"
         else Locomotion(layout, gaits, batch=batch, gains=gains, gait=gait))
-    sims = TwinBatch(twin_of(robot, layout, terrain, seed), batch)
+    twin = (twin_of(kind, layout, terrain, seed) if described is None
+            else twin_of(kind, layout, terrain, seed, body=described.body,
+                         actuator=described.actuator))
+    sims = TwinBatch(twin, batch)
     command = GaitCommand(gait)
     dt = 1.0 / rate
     substeps = round(dt / TIMESTEP)

@@ -37,7 +37,7 @@ from calibration.de import (
     Generation,
     differential_evolution,
 )
-from calibration.episode import Robot, run_episodes
+from calibration.episode import DescribedRobot, Robot, run_episodes
 from calibration.fitness import fitness
 from controllers.feedback import FeedbackGains
 
@@ -67,7 +67,7 @@ class TuneResult:
         return self.de.history
 
 
-def gains_objective(robot: Robot, gait: str, episode: float, seed: int,
+def gains_objective(robot: Robot | DescribedRobot, gait: str, episode: float, seed: int,
                     terrain: str = "flat") -> Callable[[FloatArray], FloatArray]:
     """Fitness of a population of (k_p, k_r, k_y) rows: one batched episode run."""
     def objective(x: FloatArray) -> FloatArray:
@@ -79,7 +79,7 @@ def gains_objective(robot: Robot, gait: str, episode: float, seed: int,
     return objective
 
 
-def tune(robot: Robot, gait: str, *, generations: int = GENERATIONS_PAPER,
+def tune(robot: Robot | DescribedRobot, gait: str, *, generations: int = GENERATIONS_PAPER,
          population: int = POPULATION_PAPER, episode: float = EPISODE_S, seed: int = 0,
          terrain: str = "flat", bounds: Sequence[tuple[float, float]] = BOUNDS,
          on_generation: Callable[[Generation], None] | None = None) -> TuneResult:
@@ -96,7 +96,8 @@ def tune(robot: Robot, gait: str, *, generations: int = GENERATIONS_PAPER,
         f=F_PAPER, cr=CR_PAPER, generations=generations, population=population, seed=seed,
         on_generation=on_generation)
     kp, kr, ky = (float(v) for v in result.x)
-    return TuneResult(robot, gait, kp, kr, ky, result.fitness, result, float(episode), seed,
+    kind = robot.kind if isinstance(robot, DescribedRobot) else robot
+    return TuneResult(kind, gait, kp, kr, ky, result.fitness, result, float(episode), seed,
                       time.perf_counter() - start)
 
 

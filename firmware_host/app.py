@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from controllers.gaits import gaits_for
+from controllers.gaits import GaitPreset, gaits_for
 from controllers.layout import JointSpec, LegSpec, RobotLayout
 from controllers.locomotion import FeedbackGains, Locomotion
 from firmware_host.description.model import RobotDescription
@@ -27,6 +27,13 @@ def layout_of(description: RobotDescription) -> RobotLayout:
 def build_locomotion(description: RobotDescription, batch: int = 1) -> Locomotion:
     """The controller for ``description``: its layout, the paper's presets for its legs,
     and the description's feedback gains where it gives them (``[feedback.<gait>]``)."""
+    return Locomotion(layout_of(description), gaits_of(description), batch=batch,
+                      gait=description.default_gait)
+
+
+def gaits_of(description: RobotDescription) -> dict[str, GaitPreset]:
+    """The paper's presets for the legs of ``description`` with its ``[feedback.<gait>]``
+    gains; ConfigError for a table naming no gait, or a default gait that is none."""
     layout = layout_of(description)
     gaits = gaits_for(layout)
     for gait, gains in description.feedback:
@@ -44,4 +51,4 @@ def build_locomotion(description: RobotDescription, batch: int = 1) -> Locomotio
             f"{toml_value(description.default_gait)} is not one of: {', '.join(gaits)}"
             + did_you_mean(description.default_gait, gaits, toml_value),
         )
-    return Locomotion(layout, gaits, batch=batch, gait=description.default_gait)
+    return gaits

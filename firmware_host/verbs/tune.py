@@ -12,16 +12,19 @@ from pathlib import Path
 from typing import TextIO
 
 from calibration.de import GENERATIONS_PAPER, POPULATION_PAPER, Generation
+from calibration.episode import DescribedRobot
 from calibration.tuning import BOUNDS, EPISODE_S, TuneResult, history_csv, plot_history, tune
-from controllers.gaits import gaits_for
-from firmware_host.app import build_locomotion, layout_of
+from firmware_host.app import build_locomotion, gaits_of, layout_of
+from firmware_host.description.body import pd_joint
 from firmware_host.description.load import (
     SHIPPED_ROBOTS,
     load_description,
     parse_description,
     shipped_description_path,
 )
+from firmware_host.description.model import RobotDescription
 from firmware_host.description.reader import ConfigError
+from firmware_host.description.suggest import did_you_mean
 
 _BAR = 28
 
@@ -36,13 +39,18 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
             f"the vestibular feedback gains k_p, k_r, k_y in [{low:g}, {high:g}], each "
             "generation one batched run of the whole population in the MuJoCo twin on flat "
             "ground (or --terrain slope), scored by the fitness of Eq. 18-21 (mean speed x "
-            "attitude factors; a fall scores -inf). Writes the shipped description with the "
-            "best gains as [feedback.GAIT] to --out, the per-generation history beside it "
+            "attitude factors; a fall scores -inf). Writes the description (--robot's, or "
+            "--config FILE) with the best gains as [feedback.GAIT] to --out, the "
+            "per-generation history beside it "
             "(.history.csv) and its plot (.history.png, the paper's Fig. 16). Progress goes "
             "to stderr. Exit 0 on success, 2 on bad arguments."
         ),
     )
-    parser.add_argument("--robot", choices=SHIPPED_ROBOTS, required=True, help="shipped robot")
+    source = parser.add_mutually_exclusive_group(required=True)
+    source.add_argument("--robot", choices=SHIPPED_ROBOTS, help="shipped robot")
+    source.add_argument("--config", type=Path, metavar="FILE",
+                        help="any robot description (TOML): its layout, rate, body and "
+                             "actuators make the twin, and the copy written is of this file")
     parser.add_argument("--gait", required=True, help="gait preset whose gains to tune")
     parser.add_argument("--generations", type=int, default=GENERATIONS_PAPER, metavar="G",
                         help=f"DE generations (default {GENERATIONS_PAPER}, Table III)")
@@ -104,10 +112,25 @@ class Progress:
         self._stream.flush()
 
 
-def _check(args: argparse.Namespace) -> str | None:
-    gaits = gaits_for(layout_of(load_description(shipped_description_path(args.robot))))
+def described_robot(d: RobotDescription) -> DescribedRobot:
+    """The episodes' view of ``d``, built as the service and ``gaitd sim --physics`` build
+    theirs (its gaits with its [feedback] gains, its rate, the twin's body and drives)."""
+    layout = layout_of(d)
+    index = {j.name: i for i, j in enumerate(d.joints)}
+    actuator = d.servo if d.servo is not None else {
+        index[j.name]: pd_joint(j) for j in d.joints if j.role != "hip"}
+    return DescribedRobot(d.kind, layout, gaits_of(d), d.rate_hz, d.body, actuator)
+
+
+def _description(args: argparse.Namespace) -> RobotDescription:
+    return load_description(args.config or shipped_description_path(args.robot))
+
+
+def _check(args: argparse.Namespace, description: RobotDescription) -> str | None:
+    gaits = gaits_of(description)
     if args.gait not in gaits:
-        return f"unknown gait {args.gait!r} for the {args.robot}; known: {', '.join(gaits)}"
+        return (f"unknown gait {args.gait!r} for the {args.robot or description.robot_id}; "
+                f"known: {', '.join(gaits)}" + did_you_mean(args.gait, gaits))
     if args.generations < 0:
         return f"--generations must be ≥ 0, got {args.generations}"
     if args.population < 4:
@@ -117,11 +140,13 @@ def _check(args: argparse.Namespace) -> str | None:
     return None
 
 
-def write_outputs(result: TuneResult, out: Path) -> tuple[Path, Path, Path]:
-    """The tuned description (validated as ``check-config`` would), history CSV and plot."""
-    source = shipped_description_path(result.robot)
-    text = with_feedback(source.read_text(encoding="utf-8"), result.gait,
-                         result.kp, result.kr, result.ky)
+def write_outputs(result: TuneResult, out: Path, source_text: str | None = None
+                  ) -> tuple[Path, Path, Path]:
+    """The tuned description (validated as ``check-config`` would), history CSV and plot;
+    ``source_text`` the description tuned (default the shipped one of ``result.robot``)."""
+    if source_text is None:
+        source_text = shipped_description_path(result.robot).read_text(encoding="utf-8")
+    text = with_feedback(source_text, result.gait, result.kp, result.kr, result.ky)
     description = parse_description(text, str(out))
     build_locomotion(description)
     written = dict(description.feedback)[result.gait]
@@ -139,25 +164,31 @@ def write_outputs(result: TuneResult, out: Path) -> tuple[Path, Path, Path]:
 
 
 def run(args: argparse.Namespace) -> int:
-    problem = _check(args)
+    try:
+        description = _description(args)
+        problem = _check(args, description)
+    except ConfigError as err:
+        problem = str(err)
     if problem:
         print(f"gaitd tune: {problem}", file=sys.stderr)
         return 2
-    out: Path = args.out or Path(f"{args.robot}-{args.gait}-tuned.toml")
+    name = args.robot or description.robot_id
+    out: Path = args.out or Path(f"{name}-{args.gait}-tuned.toml")
     if not out.parent.is_dir():
         print(f"gaitd tune: no directory {out.parent} for --out", file=sys.stderr)
         return 2
-    progress = Progress(f"tune {args.robot}/{args.gait}", args.generations, sys.stderr)
-    result = tune(args.robot, args.gait, generations=args.generations,
+    progress = Progress(f"tune {name}/{args.gait}", args.generations, sys.stderr)
+    robot = args.robot or described_robot(description)
+    result = tune(robot, args.gait, generations=args.generations,
                   population=args.population, episode=args.episode, seed=args.seed,
                   terrain=args.terrain, on_generation=progress)
     try:
-        files = write_outputs(result, out)
+        files = write_outputs(result, out, description.text)
     except (ConfigError, OSError) as err:
         print(f"gaitd tune: cannot write the tuned description: {err}", file=sys.stderr)
         return 1
     first = result.history[0]
-    print(f"{args.robot} {args.gait}: kp = {result.kp:.4f}, kr = {result.kr:.4f}, "
+    print(f"{name} {args.gait}: kp = {result.kp:.4f}, kr = {result.kr:.4f}, "
           f"ky = {result.ky:.4f}; fitness {result.fitness:.4f} (initial population best "
           f"{first.best:.4f}, mean {first.mean:.4f}); {result.de.evaluations} episodes of "
           f"{result.episode:g} s in {result.wall:.0f} s")

@@ -9,10 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from calibration.episode import DescribedRobot, Robot, run_episodes
 from calibration.tuning import BOUNDS, gains_objective, history_csv, tune
+from controllers.feedback import FeedbackGains
 from firmware_host.cli import main
 from firmware_host.description.load import parse_description, shipped_description_path
-from firmware_host.verbs.tune import with_feedback
+from firmware_host.verbs.tune import described_robot, with_feedback
 
 
 def test_a_short_run_improves_on_its_initial_population() -> None:
@@ -87,3 +89,41 @@ def test_missing_output_directory_is_refused(tmp_path: Path,
     out = tmp_path / "nowhere" / "x.toml"
     assert main(["tune", "--robot", "hexapod", "--gait", "tripod", "--out", str(out)]) == 2
     assert "no directory" in capsys.readouterr().err
+
+
+
+def _described(robot: str, old: str = "", new: str = "") -> DescribedRobot:
+    text = shipped_description_path(robot).read_text()
+    assert old in text
+    return described_robot(parse_description(text.replace(old, new, 1), f"{robot}.toml"))
+
+
+@pytest.mark.parametrize(("robot", "gait", "mass"), [
+    ("hexapod", "tripod", "mass = 2.37"), ("quadruped", "trot", "mass = 50.0")])
+def test_a_described_robot_runs_the_episodes_of_its_description(
+        robot: Robot, gait: str, mass: str) -> None:
+    # Gains given: the shipped episodes take the hexapod's presets without the file's
+    # [feedback] tables (calibration.episode.SHIPPED_FEEDBACK), a described robot with them.
+    gains = FeedbackGains(np.array([0.3]), np.array([0.3]), np.array([2.0]))
+    shipped = run_episodes(robot, gait, gains, batch=1, duration=1.0)
+    same = run_episodes(_described(robot), gait, gains, batch=1, duration=1.0)
+    assert np.array_equal(same.x, shipped.x) and np.array_equal(same.pitch, shipped.pitch)
+    heavier = run_episodes(_described(robot, mass, "mass = 90.0"), gait, gains, batch=1,
+                           duration=1.0)
+    assert not np.array_equal(heavier.pitch, shipped.pitch)  # the file's body, not the shipped
+
+
+def test_gaitd_tune_config_tunes_any_described_robot_into_a_copy_of_its_file(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    mine = tmp_path / "mine.toml"
+    mine.write_text(shipped_description_path("hexapod").read_text().replace(
+        'id = "hexapod"', 'id = "mine"', 1))
+    out = tmp_path / "mine-tuned.toml"
+    assert main(["tune", "--config", str(mine), "--gait", "wave", "--generations", "1",
+                 "--population", "4", "--episode", "0.5", "--out", str(out)]) == 0
+    assert "mine wave: kp = " in capsys.readouterr().out
+    tuned = parse_description(out.read_text(), str(out))
+    assert tuned.robot_id == "mine" and "wave" in dict(tuned.feedback)
+    assert main(["tune", "--config", str(mine), "--gait", "wav"]) == 2
+    assert "unknown gait 'wav' for the mine; known: tripod, tetrapod, wave; did you mean " \
+           "'wave'?" in capsys.readouterr().err
