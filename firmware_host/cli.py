@@ -67,7 +67,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     # python-can logs its internal warnings (a socketcand TCP read that split a frame, a
     # bus option it ignores); with no handler anywhere, logging's last resort printed them
     # to stderr. The drivers report what matters to an operator themselves.
-    logging.getLogger("can").addHandler(logging.NullHandler())
+    can_log = logging.getLogger("can")
+    if not can_log.handlers:
+        can_log.addHandler(logging.NullHandler())
     verb = next((a for a in argv if not a.startswith("-")), None)
     try:
         if verb in VERBS:

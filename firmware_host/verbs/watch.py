@@ -4,9 +4,10 @@ Shows liveliness (and every time it went and came back), mode, gait, the command
 force, attitude [°], per-leg phase [°] and support, per-joint health (temperature, supply,
 missed replies) when the robot sends it, loop statistics [µs], faults and the last log
 lines, every value with its unit and rounded. In an e-stop its reason comes second, right
-under the header. A robot whose ticks start again from below what was seen (it restarted)
-is shown afresh and the restart counted; without ``--robot``, when the robot watched goes
-away and another one is the only robot alive, the view follows that one. It reads
+under the header. A robot that comes back after it was gone, or whose ticks start again
+below those seen (it restarted), is shown afresh and the restart counted; without
+``--robot``, when the robot watched goes away and another one is the only robot alive,
+the view follows that one. It reads
 (docs/design.md §6 ``/tick`` field names; missing fields show as ``-``; the
 fields may also sit at the top level instead of in the sub-object)::
 
@@ -97,9 +98,8 @@ class Watched:
     A restart shows as the robot coming back alive after it was gone, or (back before
     its liveliness lapsed) as a stream's ticks starting again below those seen: the view
     starts afresh (nothing of the old run, its faults included, stays on screen) and
-    counts it. With
-    ``follow``, a robot that is gone while another one is the only robot alive is
-    replaced by that one (a robot restarted under another id, say).
+    counts it. With ``follow``, a robot that is gone while another one is the only robot
+    alive is replaced by that one (a robot restarted under another id, say).
     """
 
     def __init__(self, op: OperatorLink, robot: str, *, follow: bool) -> None:

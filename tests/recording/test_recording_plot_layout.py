@@ -19,6 +19,9 @@ from firmware_host.recording import plot
 from firmware_host.recording.reader import Recording, read_recording
 
 
+pytestmark = pytest.mark.slow  # the recording is a real `gaitd sim` run (~15 s)
+
+
 class _KeptFigure(Figure):
     made: ClassVar[list[Figure]] = []
 

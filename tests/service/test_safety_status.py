@@ -89,8 +89,8 @@ def test_a_watch_started_after_an_estop_shows_the_faults_until_clear() -> None:
     [fault] = seen["status"]["faults"]
     assert fault["joint"] == "FR_thigh" and fault["reason"].startswith("no reply for ")
     assert marks["silenced"] < fault["since"] <= marks["estop"] + 1.0
-    faults_line = next(line for line in seen["frame"].splitlines() if line.startswith("faults"))
-    assert faults_line.startswith("faults    FR_thigh: no reply for ")
+    faults_line = seen["frame"].splitlines()[1]  # an e-stop's reason right under the header
+    assert faults_line.startswith("E-STOP    FR_thigh: no reply for ")
     assert "(since " in faults_line
     clear = seen["clear"]
     assert clear.ok and clear.body["state"]["mode"] == "init"
