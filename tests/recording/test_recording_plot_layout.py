@@ -18,7 +18,6 @@ from matplotlib.figure import Figure
 from firmware_host.recording import plot
 from firmware_host.recording.reader import Recording, read_recording
 
-
 pytestmark = pytest.mark.slow  # the recording is a real `gaitd sim` run (~15 s)
 
 
