@@ -34,7 +34,7 @@ from firmware_host.verbs import servo_sim
 
 Result = tuple[dict[str, Any], str]  # the JSON result ("ok": False if it failed), the text
 Tool = Callable[[LX224Link, argparse.Namespace], Result]
-PROGRESS_EVERY = 32  # IDs between progress lines when stderr is not a terminal
+PROGRESS_EVERY = 16  # IDs between progress lines when stderr is not a terminal
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

@@ -50,13 +50,12 @@ def test_scan_lists_the_servos_that_answer(make_sim: MakeSim, capsys: Any) -> No
 
 
 def test_scan_shows_its_progress_over_the_ids_on_stderr(make_sim: MakeSim, capsys: Any) -> None:
-    sim = make_sim([3, 40])
-    code, out, err = gaitd(capsys, "scan", "--port", sim.port, "--ids", "1-70", "--json")
-    assert code == 0 and [s["servo_id"] for s in as_json(out)["servos"]] == [3, 40]
-    assert err.splitlines() == [
-        f"scanning {sim.port}: ID 32 (32/70), 1 answered",
-        f"scanning {sim.port}: ID 64 (64/70), 2 answered",
-        f"scanning {sim.port}: ID 70 (70/70), 2 answered",
+    sim = make_sim([3, 18])
+    code, out, err = gaitd(capsys, "scan", "--port", sim.port, "--ids", "1-20", "--json")
+    assert code == 0 and [s["servo_id"] for s in as_json(out)["servos"]] == [3, 18]
+    assert err.splitlines() == [  # a line every PROGRESS_EVERY (16) IDs and at the end
+        f"scanning {sim.port}: ID 16 (16/20), 1 answered",
+        f"scanning {sim.port}: ID 20 (20/20), 2 answered",
     ]
 
 
