@@ -8,9 +8,8 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from controllers.gaits import gaits_for
 from drivers.errors import DeviceError
-from firmware_host.app import build_locomotion, layout_of
+from firmware_host.app import gaits_of
 from firmware_host.description.load import (
     SHIPPED_ROBOTS,
     load_description,
@@ -177,8 +176,7 @@ def _checked(args: argparse.Namespace) -> tuple[RobotDescription, str]:
         if not 1.0 <= args.rate <= 2000.0:
             raise ConfigError(str(path), "--rate", f"{args.rate:g} is outside [1, 2000] Hz")
         description = replace(description, rate_hz=args.rate)
-    build_locomotion(description)  # the default gait and [feedback.*] name real gaits
-    gaits = tuple(gaits_for(layout_of(description)))
+    gaits = tuple(gaits_of(description))  # checks the default gait and [feedback.*] too
     gait = args.gait or description.default_gait
     if gait not in gaits:
         raise ValueError(f"--gait: {unknown_choice('gait', gait, gaits)}")
