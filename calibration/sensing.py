@@ -83,10 +83,14 @@ class SampledAttitude:
         return ready[-1] if ready else self._samples[0][1]
 
 
-# The shipped descriptions' [imu] tables (the simulated world samples at 100 Hz).
+IMU_RATE_HZ = 100.0
+"""The rate a described IMU samples at: the BNO08x RVC's fixed rate, and the one the
+simulated world runs either sensor at (a description has no rate key)."""
+
+# The shipped descriptions' [imu] tables.
 SHIPPED_IMU: dict[str, ImuTiming] = {
-    "hexapod": ImuTiming.of("witmotion", 115200, 100.0),
-    "quadruped": ImuTiming.of("bno08x-rvc", 115200, 100.0),
+    "hexapod": ImuTiming.of("witmotion", 115200, IMU_RATE_HZ),
+    "quadruped": ImuTiming.of("bno08x-rvc", 115200, IMU_RATE_HZ),
 }
 
 

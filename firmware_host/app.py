@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from controllers.gaits import gaits_for
+from controllers.gaits import GaitPreset, gaits_for
 from controllers.layout import JointSpec, LegSpec, RobotLayout
 from controllers.locomotion import FeedbackGains, Locomotion
 from firmware_host.description.model import RobotDescription
 from firmware_host.description.reader import ConfigError
+from firmware_host.description.suggest import did_you_mean, toml_value
 
 
 def layout_of(description: RobotDescription) -> RobotLayout:
@@ -26,6 +27,13 @@ def layout_of(description: RobotDescription) -> RobotLayout:
 def build_locomotion(description: RobotDescription, batch: int = 1) -> Locomotion:
     """The controller for ``description``: its layout, the paper's presets for its legs,
     and the description's feedback gains where it gives them (``[feedback.<gait>]``)."""
+    return Locomotion(layout_of(description), gaits_of(description), batch=batch,
+                      gait=description.default_gait)
+
+
+def gaits_of(description: RobotDescription) -> dict[str, GaitPreset]:
+    """The paper's presets for the legs of ``description`` with its ``[feedback.<gait>]``
+    gains; ConfigError for a table naming no gait, or a default gait that is none."""
     layout = layout_of(description)
     gaits = gaits_for(layout)
     for gait, gains in description.feedback:
@@ -33,13 +41,14 @@ def build_locomotion(description: RobotDescription, batch: int = 1) -> Locomotio
             raise ConfigError(
                 description.source,
                 f"feedback.{gait}",
-                f"unknown gait; known gaits: {', '.join(gaits)}",
+                f"unknown gait; known gaits: {', '.join(gaits)}" + did_you_mean(gait, gaits, str),
             )
         gaits[gait] = replace(gaits[gait], gains=FeedbackGains(gains.kp, gains.kr, gains.ky))
     if description.default_gait not in gaits:
         raise ConfigError(
             description.source,
             "robot.default_gait",
-            f"{description.default_gait!r} is not one of: {', '.join(gaits)}",
+            f"{toml_value(description.default_gait)} is not one of: {', '.join(gaits)}"
+            + did_you_mean(description.default_gait, gaits, toml_value),
         )
-    return Locomotion(layout, gaits, batch=batch, gait=description.default_gait)
+    return gaits

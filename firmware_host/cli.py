@@ -17,11 +17,12 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
 import importlib
+import logging
 import sys
 from collections.abc import Sequence
 
 from firmware_host import __version__
-from firmware_host.extras import MissingExtraError, missing_extra
+from firmware_host.extras import MissingExtraError, missing_extra, require_for_verb
 
 # verb -> its module; the order here is the order ``gaitd --help`` lists them in.
 VERBS: dict[str, str] = {
@@ -63,8 +64,16 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    # python-can logs its internal warnings (a socketcand TCP read that split a frame, a
+    # bus option it ignores); with no handler anywhere, logging's last resort printed them
+    # to stderr. The drivers report what matters to an operator themselves.
+    can_log = logging.getLogger("can")
+    if not can_log.handlers:
+        can_log.addHandler(logging.NullHandler())
     verb = next((a for a in argv if not a.startswith("-")), None)
     try:
+        if verb in VERBS:
+            require_for_verb(verb)
         parser = build_parser(verb if verb in VERBS else None)
         args = parser.parse_args(argv)
         if args.verb is None:

@@ -23,6 +23,7 @@ from firmware_host.telemetry import (
     LEG_STREAM,
     TICK_STREAMS,
     Payload,
+    health_payload,
     loop_payload,
     recorded_command,
     status_payload,
@@ -65,18 +66,25 @@ class ServiceLinks:
         self._recorded: object = None
         self._recorded_stepped = False
         self._recorded_fields: Payload = {}
+        # Per-joint health for ``telemetry/health`` (the hardware's, set once it is open).
+        self.health: Callable[[], Payload] | None = None
         # The status payload and what it was built from, rebuilt only when that changes.
         self._status_of: tuple[object, object, object] = (None, None, None)
         self._status: Payload = {}
 
     # ------------------------------------------------------------------ step 2
-    def poll_commands(self) -> list[PendingCommand]:
+    def poll_commands(self, t: float) -> list[PendingCommand]:
+        """The commands to apply at service time ``t`` [s]; those the link refused for their
+        arguments are recorded (at ``t``) as the loop's own refusals are."""
         if self.link is None:
             return []
-        return [
+        pending = [
             PendingCommand(c.verb, dict(c.args), _answerer(c))
             for c in self.link.poll(COMMANDS_PER_TICK, self._queries_per_tick)
         ]
+        for refusal in self.link.refusals:
+            self.record_command(t, refusal.verb, refusal.args, ok=False, reply=refusal.error)
+        return pending
 
     def lease_expired(self, now: float) -> bool:
         return self.link is not None and self.link.lease_expired(now)
@@ -110,6 +118,8 @@ class ServiceLinks:
                 if link.due("loop", now):
                     snapshot = loop.snapshot()
                     link.publish("loop", loop_payload(record.tick, snapshot, overruns_total), now)
+                if self.health is not None and link.due("health", now):
+                    link.publish("health", health_payload(record.tick, self.health()), now)
             link.status(self._status_payload(record), now)
         if self.recorder is not None:
             self._record(self.recorder, record)
