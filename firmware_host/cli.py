@@ -39,6 +39,8 @@ VERBS: dict[str, str] = {
     "tune": "firmware_host.verbs.tune",
     "bench": "firmware_host.verbs.bench",
     "demo": "firmware_host.verbs.demo",
+    "foxglove": "firmware_host.verbs.foxglove",
+    "urdf": "firmware_host.verbs.urdf",
 }
 
 

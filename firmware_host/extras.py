@@ -11,6 +11,9 @@ import importlib.util
 
 EXTRA_OF: dict[str, str] = {"mujoco": "twin", "matplotlib": "figures"}
 
+# gaitd foxglove, the live view (issue 14), serves Foxglove with foxglove-sdk.
+EXTRA_OF["foxglove"] = "live"
+
 
 class MissingExtraError(RuntimeError):
     """An optional package is not installed; the message says how to install it."""

@@ -49,9 +49,13 @@ def recorded_command(record: TickRecord) -> Payload:
 
 
 def joints_payload(record: TickRecord) -> Payload:
-    """``telemetry/joints``: targets after the safety stage and measured positions [rad]."""
+    """``telemetry/joints``: the tick's timing (``t``, ``dt`` [s], ``lateness_us``), targets
+    after the safety stage and measured positions [rad]."""
     return {
         "tick": record.tick,
+        "t": record.t,
+        "dt": record.dt,
+        "lateness_us": record.lateness_us,
         "name": list(record.layout.joint_names),
         "target": record.target.tolist(),
         "measured": nullable(record.measured.tolist()),

@@ -7,9 +7,10 @@ is the wall-clock start of the recording plus ``t``, in nanoseconds since the Un
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
+from firmware_host.description.kinematics import Chain, quaternion_of
 from firmware_host.jsonsafe import nullable
 from firmware_host.recording.records import RecordLayout, TickSample
 
@@ -75,6 +76,26 @@ def frame_transform(ns: int, attitude: tuple[float, float, float],
         "translation": {"x": x, "y": y, "z": z},
         "rotation": quaternion(*attitude),
     }
+
+
+def joint_transforms(ns: int, chain: Chain, positions: Sequence[float]) -> list[Message]:
+    """``/tf`` of every moving joint of ``chain``: its child link in its parent link at the
+    joint's angle in ``positions`` (the joint vector, layout order) [rad]. With the
+    world → ``base_link`` transform they place every link of the URDF
+    (:mod:`firmware_host.description.urdf`), so Foxglove's 3D panel moves the legs."""
+    out = []
+    for joint in chain.moving:
+        assert joint.index is not None
+        x, y, z = joint.origin
+        qx, qy, qz, qw = quaternion_of(joint.rotation(positions[joint.index]))
+        out.append({
+            "timestamp": timestamp(ns),
+            "parent_frame_id": joint.parent,
+            "child_frame_id": joint.child,
+            "translation": {"x": x, "y": y, "z": z},
+            "rotation": {"x": qx, "y": qy, "z": qz, "w": qw},
+        })
+    return out
 
 
 def log_message(ns: int, level: int, name: str, message: str) -> Message:

@@ -1,0 +1,1 @@
+"""``gaitd foxglove``: a robot's Zenoh telemetry served live to Foxglove (issue 14)."""
