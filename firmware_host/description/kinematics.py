@@ -149,25 +149,34 @@ def build_chain(description: RobotDescription) -> Chain:
     """The link tree of ``description`` (module docstring)."""
     body = description.body or SHIPPED_BODIES[description.kind]
     index = {j.name: i for i, j in enumerate(description.joints)}
-    by_leg: dict[str, dict[str, JointDescription]] = {
-        leg.name: {j.role: j for j in description.joints if j.leg == leg.name}
-        for leg in description.legs
-    }
-    geometries = build_legs(description.kind, [_leg_joints(leg, by_leg[leg.name], index)
-                                               for leg in description.legs], body)
+    roles = _roles(description)
     if description.kind == "hexapod":
         base = Link(BASE_LINK, (Disc(body.trunk[0] / 2, body.trunk[2]),))
     else:
         base = Link(BASE_LINK, (Box(body.trunk),))
     links: list[Link] = [base]
     joints: list[ChainJoint] = []
-    for geometry in geometries:
-        roles = by_leg[geometry.name]
-        build = _hexapod_leg if description.kind == "hexapod" else _quadruped_leg
-        leg_links, leg_joints = build(geometry, roles, body.foot_radius)
+    build = _hexapod_leg if description.kind == "hexapod" else _quadruped_leg
+    for geometry in leg_geometries(description):
+        leg_links, leg_joints = build(geometry, roles[geometry.name], body.foot_radius)
         links.extend(leg_links)
-        joints.extend(_limited(j, roles, index, description) for j in leg_joints)
+        joints.extend(_limited(j, roles[geometry.name], index, description) for j in leg_joints)
     return Chain(description.robot_id, tuple(links), tuple(joints))
+
+
+def leg_geometries(description: RobotDescription) -> tuple[LegGeometry, ...]:
+    """The legs of ``description`` as the plant and the twin build them
+    (:func:`sim_stub.geometry.build_legs`)."""
+    index = {j.name: i for i, j in enumerate(description.joints)}
+    roles = _roles(description)
+    return build_legs(description.kind, [_leg_joints(leg, roles[leg.name], index)
+                                         for leg in description.legs], description.body)
+
+
+def _roles(description: RobotDescription) -> dict[str, dict[str, JointDescription]]:
+    """Per leg, its joints by role."""
+    return {leg.name: {j.role: j for j in description.joints if j.leg == leg.name}
+            for leg in description.legs}
 
 
 def _leg_joints(leg: LegDescription, roles: Mapping[str, JointDescription],

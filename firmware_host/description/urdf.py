@@ -55,7 +55,7 @@ def chain_urdf(chain: Chain) -> str:
 
 
 def _f(*values: float) -> str:
-    return " ".join(f"{v:.9g}" for v in values)
+    return " ".join(f"{v:.12g}" for v in values)
 
 
 def _link(root: ET.Element, link: Link) -> None:
