@@ -8,7 +8,7 @@ own message functions (:mod:`firmware_host.recording.messages`):
     telemetry/joints  -> /joint_states, and the /tf of every joint (measured angles)
     telemetry/imu     -> /tf world -> base_link (the attitude; level while it is stale)
     telemetry/cpg     -> /gait
-    joints+imu+cpg    -> /tick, once the three of one tick are in
+    joints+imu+cpg    -> /tick, once the three of one tick are in (and a status)
     status            -> /status
     log, liveliness   -> /log
 
@@ -113,10 +113,14 @@ class LiveTranslator:
         out.extend(("/tf", message) for message in joint_transforms(ns, self.chain, angles))
 
     def _tick(self, joints: Mapping[str, Any], view: RobotView, ns: int, out: Out) -> None:
+        """``/tick`` of the pending joints; none before the first status (at most a second
+        after connecting): a tick's mode is not known without it."""
         self._pending = None
+        status = view.status
+        if status is None:
+            return
         imu = view.telemetry.get("imu", {})
         cpg = view.telemetry.get("cpg", {})
-        status = view.status or {}
         stale = bool(imu.get("stale", True))
         out.append(("/tick", {
             "tick": joints["tick"],

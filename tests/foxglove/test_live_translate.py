@@ -79,10 +79,14 @@ def test_each_sample_becomes_its_messages_once_and_they_validate(description: An
     assert [t for t, _ in translator.take(view, NS + 2)] == ["/gait"]
 
 
-def test_a_tick_waits_for_its_imu_and_cpg_samples(description: Any) -> None:
+def test_a_tick_waits_for_a_status_and_its_imu_and_cpg_samples(description: Any) -> None:
     translator = LiveTranslator(build_chain(description))
     view = RobotView("hexapod")
     n = len(description.joints)
+    view.telemetry.update(joints=joints(description, 3, [0.0] * n), imu=imu(3),
+                          cpg=cpg(3, [True] * 6))
+    assert "/tick" not in [t for t, _ in translator.take(view, NS)]  # no status: no mode yet
+    view.status = {"mode": "stand", "gait": "tripod", "faults": []}
     view.telemetry.update(imu=imu(4), cpg=cpg(4, [True] * 6))
     translator.take(view, NS)
     view.telemetry["joints"] = joints(description, 5, [0.0] * n)
@@ -91,6 +95,7 @@ def test_a_tick_waits_for_its_imu_and_cpg_samples(description: Any) -> None:
     ticks = [m for t, m in translator.take(view, NS) if t == "/tick"]
     assert len(ticks) == 1 and ticks[0]["tick"] == 5
     assert ticks[0]["attitude"]["roll"] == -0.2 and ticks[0]["legs"]["support"] == [False] * 6
+    assert ticks[0]["mode"] == "stand"
 
 
 def test_joint_frames_place_the_feet_where_the_body_has_them(description: Any) -> None:

@@ -1,0 +1,184 @@
+"""``gaitd foxglove`` next to a running ``gaitd sim``, seen by two Foxglove viewers (issue 14).
+
+Real processes on loopback: the simulated hexapod walks and publishes on Zenoh (scouting
+off, 127.0.0.1), ``gaitd foxglove`` serves it on a free port of 127.0.0.1, and two test
+viewers speak the Foxglove WebSocket protocol to it (:mod:`fgclient`). They check what
+the Foxglove app relies on: the advertised channels and schemas, live messages at the
+telemetry rates that validate against their schemas, a URDF the 3D panel can draw whose
+links are the ``/tf`` frames, joints that move; then the robot restarts and the view
+follows it without a reconnect.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import signal
+import socket
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ET
+from collections.abc import Iterator
+from contextlib import ExitStack
+from pathlib import Path
+
+import jsonschema
+import pytest
+from fgclient import Received, Viewer, dial
+
+from firmware_host.description.load import load_description, shipped_description_path
+from firmware_host.description.urdf import urdf_xml
+from firmware_host.link.config import DEFAULT_TELEMETRY_HZ
+from firmware_host.liveview.schemas import LIVE_CHANNELS
+
+pytestmark = pytest.mark.slow  # end-to-end: a walking simulator, a restart
+
+WINDOW_S = 4.0
+STREAM_HZ = DEFAULT_TELEMETRY_HZ["joints"]  # joints, imu and cpg: the shipped rate
+TOLERANT = "silent_seconds_to_estop = 20.0"  # a CPU-starved simulator rides it out
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+def gaitd(*argv: str) -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, "-m", "firmware_host.cli", *argv],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def wait_for(proc: subprocess.Popen[str], pattern: str, timeout: float) -> re.Match[str]:
+    """The first stderr line of ``proc`` matching ``pattern``, within ``timeout`` s."""
+    assert proc.stderr is not None
+    seen: list[str] = []
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        line = proc.stderr.readline()
+        seen.append(line)
+        if (found := re.search(pattern, line)) is not None:
+            return found
+        if not line and proc.poll() is not None:
+            break
+    pytest.fail(f"no {pattern!r} from {proc.args}:\n" + "".join(seen))
+
+
+def stop(proc: subprocess.Popen[str]) -> tuple[int, str]:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+    try:
+        out, err = proc.communicate(timeout=40)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, err = proc.communicate()
+    return proc.returncode, out + err
+
+
+@pytest.fixture
+def config(tmp_path: Path) -> Path:
+    text = shipped_description_path("hexapod").read_text()
+    path = tmp_path / "hexapod.toml"
+    path.write_text(re.sub(r"(?m)^silent_seconds_to_estop = .*$", TOLERANT, text))
+    assert TOLERANT in path.read_text()
+    return path
+
+
+class Rig:
+    """The simulator, the live view and its URL; the simulator can be restarted."""
+
+    def __init__(self, config: Path) -> None:
+        self.config = config
+        self.endpoint = f"tcp/127.0.0.1:{free_port()}"
+        self.sim = self.start_sim()
+        wait_for(self.sim, "mode stand -> walk", 90)
+        self.view = gaitd("foxglove", "--connect", self.endpoint, "--port", "0",
+                          "--timeout", "10")
+        found = wait_for(self.view, r"robot 'hexapod' on (ws://[\d.]+:\d+)", 30)
+        self.url = found.group(1)
+
+    def start_sim(self) -> subprocess.Popen[str]:
+        return gaitd("sim", "--config", str(self.config), "--duration", "300",
+                     "--listen", self.endpoint)
+
+
+@pytest.fixture
+def rig(config: Path) -> Iterator[Rig]:
+    rig = Rig(config)
+    try:
+        yield rig
+    finally:
+        ends = [stop(rig.view), stop(rig.sim)]
+        assert ends[0][0] == 0, ends[0][1]
+
+
+@pytest.fixture
+def viewers(rig: Rig) -> Iterator[list[Viewer]]:
+    with ExitStack() as stack:
+        yield [Viewer(stack.enter_context(dial(rig.url))) for _ in range(2)]
+
+
+def rate(received: Received, topic: str) -> float:
+    """Messages per second over the span they arrived in."""
+    times = [t for t, _, _ in received.messages.get(topic, [])]
+    assert len(times) > 2, f"{topic}: {len(times)} messages"
+    return (len(times) - 1) / (times[-1] - times[0])
+
+
+def test_two_viewers_see_the_walking_robot_live_and_through_a_restart(
+    rig: Rig, viewers: list[Viewer]
+) -> None:
+    assert rig.url.startswith("ws://127.0.0.1:")
+    for viewer in viewers:
+        channels = viewer.advertised()
+        assert set(channels) == set(LIVE_CHANNELS)
+        for topic, channel in channels.items():
+            assert channel["encoding"] == "json" and channel["schemaEncoding"] == "jsonschema"
+            assert channel["schemaName"] == LIVE_CHANNELS[topic]["title"]
+            assert json.loads(channel["schema"]) == LIVE_CHANNELS[topic]
+        viewer.subscribe_all()
+    got = [viewer.collect(WINDOW_S / 2) for viewer in viewers]
+    got = [viewer.collect(WINDOW_S / 2) for viewer in viewers]  # both running together
+
+    rates = {topic: rate(got[0], topic) for topic in ("/tick", "/joint_states", "/gait")}
+    print("live rates [Hz]:", {t: round(r, 2) for t, r in rates.items()},
+          "/tf", round(rate(got[0], "/tf"), 1))
+    for topic, hz in rates.items():
+        assert 0.8 * STREAM_HZ <= hz <= 1.2 * STREAM_HZ, (topic, hz)
+    validators = {t: jsonschema.Draft202012Validator(s) for t, s in LIVE_CHANNELS.items()}
+    for received in got:
+        for topic, messages in received.messages.items():
+            for _, _, message in messages:
+                validators[topic].validate(message)
+        ticks = [m["tick"] for m in received.of("/tick")]
+        assert ticks == sorted(set(ticks)), "each tick once, in order"
+        assert {m["mode"] for m in received.of("/tick")} == {"walk"}
+        assert len(received.of("/status")) >= 1 and len(received.of("/robot_description")) >= 1
+
+    description = load_description(shipped_description_path("hexapod"))
+    urdf = got[0].of("/robot_description")[-1]["data"]
+    assert urdf == urdf_xml(description)
+    links = {link.get("name") for link in ET.fromstring(urdf).iter("link")}
+    frames = got[0].of("/tf")
+    assert {f["child_frame_id"] for f in frames} == links - {
+        f"{leg.name}_foot" for leg in description.legs}  # the feet are fixed in the URDF
+    assert {f["parent_frame_id"] for f in frames} <= links | {"world"}
+    coxa = [f["rotation"]["z"] for f in frames if f["child_frame_id"] == "FL_coxa_link"]
+    assert max(coxa) - min(coxa) > 0.05, "the walking thigh turns its coxa"
+
+    last_tick = got[0].of("/tick")[-1]["tick"]
+    code, printed = stop(rig.sim)
+    assert code == 0, printed
+    gone = viewers[0].collect(2.0).of("/log")
+    assert any("went away" in m["message"] for m in gone), gone
+    assert rig.view.poll() is None, "the live view outlived the robot"
+
+    rig.sim = rig.start_sim()
+    deadline = time.monotonic() + 60
+    fresh: list[int] = []
+    while not fresh and time.monotonic() < deadline:
+        after = viewers[1].collect(1.0).of("/tick")
+        fresh = [m["tick"] for m in after if m["tick"] < last_tick]  # a new run counts anew
+    assert fresh, "no /tick from the restarted robot within 60 s"
+    assert any("is alive" in m["message"] for m in viewers[1].received.of("/log"))
