@@ -1,0 +1,76 @@
+"""``gaitd foxglove``'s command line: the extra it needs, bad arguments refused clearly
+before anything is served (issue 14)."""
+
+from __future__ import annotations
+
+import json
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+from firmware_host.description.load import shipped_description_path
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+def run(argv: list[str], blocked: tuple[str, ...] = ()) -> tuple[int, str, bool]:
+    """``gaitd ARGV`` in a fresh interpreter with ``blocked`` packages unimportable; its
+    exit code, stderr and whether it imported foxglove-sdk."""
+    code = (
+        "import sys\n"
+        f"for name in {blocked!r}: sys.modules[name] = None\n"
+        "from firmware_host.cli import main\n"
+        "try:\n"
+        f"    rc = main({argv!r})\n"
+        "except SystemExit as done:\n"
+        "    rc = done.code\n"
+        "import json\n"
+        "print(rc, json.dumps(sys.modules.get('foxglove') is not None))\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            check=True, timeout=60)
+    rc, imported = result.stdout.strip().splitlines()[-1].split(" ", 1)
+    return int(rc), result.stderr, json.loads(imported)
+
+
+def nobody() -> list[str]:
+    return ["--connect", f"tcp/127.0.0.1:{free_port()}", "--timeout", "0.5"]
+
+
+def test_help_does_not_load_foxglove_sdk() -> None:
+    for argv in (["foxglove", "--help"], ["urdf", "--help"], ["--help"]):
+        rc, _, imported = run(argv)
+        assert rc == 0 and not imported, argv
+
+
+def test_without_foxglove_sdk_it_names_the_extra_to_install() -> None:
+    rc, err, _ = run(["foxglove", "--robot", "hexapod", *nobody()], blocked=("foxglove",))
+    assert rc == 2 and "Traceback" not in err
+    assert err.strip() == ("gaitd: gaitd foxglove needs foxglove, which is not installed: "
+                           "pip install 'gaitd[live]'")
+
+
+def test_a_port_out_of_range_is_refused() -> None:
+    rc, err, _ = run(["foxglove", "--robot", "hexapod", "--port", "70000", *nobody()])
+    assert rc == 2 and err.strip() == "gaitd foxglove: --port 70000 is not a TCP port (0-65535)"
+
+
+def test_a_robot_that_is_not_shipped_needs_its_description() -> None:
+    rc, err, _ = run(["foxglove", "--robot", "hexa1", *nobody()])
+    assert rc == 2 and "ws://" not in err
+    assert "robot 'hexa1' is not a shipped robot" in err and "--config FILE" in err
+
+
+def test_a_bad_description_is_refused_with_its_file(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text(shipped_description_path("hexapod").read_text().replace(
+        "rate_hz = 50.0", "rate_hz = -1.0"))
+    assert bad.read_text() != shipped_description_path("hexapod").read_text()
+    rc, err, _ = run(["foxglove", "--robot", "hexapod", "--config", str(bad), *nobody()])
+    assert rc == 2 and "bad.toml" in err and "rate_hz" in err and "ws://" not in err
+    assert "Traceback" not in err
