@@ -119,6 +119,11 @@ class Chain:
         """The joints that move (one per joint of the description)."""
         return tuple(j for j in self.joints if j.index is not None)
 
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The moving joints' names in joint-vector (layout) order."""
+        return tuple(j.name for j in sorted(self.moving, key=lambda j: j.index or 0))
+
 
 def axis_rotation(axis: Sequence[float], angle: float) -> Matrix:
     """Rotation matrix of ``angle`` [rad] about the unit vector ``axis`` (Rodrigues)."""

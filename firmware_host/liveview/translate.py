@@ -18,7 +18,6 @@ its own clock, and Foxglove's live view shows arrival times.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -26,6 +25,7 @@ from firmware_host.description.kinematics import Chain
 from firmware_host.link.operator import RobotView
 from firmware_host.liveview.schemas import SUPPORT_LANE
 from firmware_host.recording.messages import (
+    DrawnAngles,
     frame_transform,
     joint_transforms,
     log_message,
@@ -48,12 +48,12 @@ class LiveTranslator:
 
     def __init__(self, chain: Chain) -> None:
         self.chain = chain
-        self._joint_names = tuple(j.name for j in sorted(chain.moving, key=_index))
+        self._joint_names = chain.joint_names
         self._seen: dict[str, object] = {}  # stream -> the payload last taken (kept: an id
         # could be reused by the next sample once the last one is freed)
         self._events = 0
         self._log: object = None
-        self._last_measured: list[float | None] = [None] * len(self._joint_names)
+        self._angles = DrawnAngles(len(self._joint_names))
         self._pending: Mapping[str, Any] | None = None  # joints waiting for imu and cpg
         self._mismatch_told = False
 
@@ -104,12 +104,7 @@ class LiveTranslator:
                     f"the robot's joints {names} are not the description's "
                     f"{list(self._joint_names)}: no joint frames on /tf (pass its --config)"))))
             return
-        for i, value in enumerate(measured):
-            if isinstance(value, int | float) and math.isfinite(value):
-                self._last_measured[i] = float(value)
-        # A joint not measured yet is drawn at its target.
-        angles = [m if m is not None else float(t) for m, t in zip(self._last_measured,
-                                                                   target, strict=True)]
+        angles = self._angles.update(measured, [float(t) for t in target])
         out.extend(("/tf", message) for message in joint_transforms(ns, self.chain, angles))
 
     def _tick(self, joints: Mapping[str, Any], view: RobotView, ns: int, out: Out) -> None:
@@ -162,10 +157,6 @@ class LiveTranslator:
             out.append(("/log", log_message(stamp, level, "gaitd", str(entry.get("message", "")))))
         if entries:
             self._log = entries[-1]
-
-
-def _index(joint: Any) -> int:
-    return int(joint.index)
 
 
 def _caught_up(joints: Mapping[str, Any], view: RobotView) -> bool:

@@ -98,6 +98,22 @@ def joint_transforms(ns: int, chain: Chain, positions: Sequence[float]) -> list[
     return out
 
 
+class DrawnAngles:
+    """The joint angles the ``/tf`` joint frames show [rad]: each joint's last measured
+    angle, its target until it has one (a joint is not measured every tick)."""
+
+    def __init__(self, joints: int) -> None:
+        self._last = [math.nan] * joints
+
+    def update(self, measured: Sequence[float | None], target: Sequence[float]) -> list[float]:
+        """Take this tick's ``measured`` (NaN or None: not measured) and ``target`` angles."""
+        for i, value in enumerate(measured):
+            if value is not None and math.isfinite(value):
+                self._last[i] = float(value)
+        return [last if math.isfinite(last) else float(t)
+                for last, t in zip(self._last, target, strict=True)]
+
+
 def log_message(ns: int, level: int, name: str, message: str) -> Message:
     """``/log`` (``foxglove.Log``); gaitd has no source file and line to report."""
     return {"timestamp": timestamp(ns), "level": level, "message": message, "name": name,

@@ -31,8 +31,13 @@ from multiprocessing.connection import Connection
 from types import FrameType
 from typing import Any
 
+from firmware_host.description.kinematics import Chain, build_chain
+from firmware_host.description.load import parse_description
+from firmware_host.description.reader import ConfigError
 from firmware_host.recording.messages import (
+    DrawnAngles,
     frame_transform,
+    joint_transforms,
     log_message,
     log_time_ns,
     tick_message,
@@ -47,7 +52,10 @@ TF_PERIOD_NS = 20_000_000
 """``/tf`` is written at most every 20 ms (50 Hz, plenty for Foxglove's 3D view; half the
 recorder's work at 500 Hz). ``/tick`` keeps the attitude of every tick, exact. ``/tf``
 carries the tick's pose when it has one (``gaitd sim``: the world's ground truth),
-otherwise the attitude with zero translation (a robot has no pose source)."""
+otherwise the attitude with zero translation (a robot has no pose source). At the same
+rate ``/tf`` carries a frame per joint, each link of the robot's URDF in its parent at
+the last measured angle (:func:`~firmware_host.recording.messages.joint_transforms`), so
+Foxglove's 3D panel moves the legs in a recording as in the live view."""
 
 
 class FrameWriter:
@@ -64,6 +72,9 @@ class FrameWriter:
         self.dropped_seen = 0
         self.last_ns = config.start_ns
         self.next_tf_ns = 0
+        self.next_joints_ns = 0
+        self.chain = _chain(config)
+        self.angles = DrawnAngles(len(config.layout.joint_names))
         self.ended = False
 
     def log(self, level: str, text: str) -> None:
@@ -86,6 +97,11 @@ class FrameWriter:
             if placed and ns >= self.next_tf_ns:
                 self.sink.write("/tf", ns, _transform(ns, sample))
                 self.next_tf_ns = ns + TF_PERIOD_NS
+            if self.chain is not None and ns >= self.next_joints_ns:
+                angles = self.angles.update(sample.measured, sample.target)
+                for message in joint_transforms(ns, self.chain, angles):
+                    self.sink.write("/tf", ns, message)
+                self.next_joints_ns = ns + TF_PERIOD_NS
             self.ticks += 1
             self.recorded += 1
             return
@@ -111,6 +127,16 @@ class FrameWriter:
         else:
             raise ValueError(f"corrupt record stream: unknown frame kind {kind}")
         self.recorded += 1
+
+
+def _chain(config: SinkConfig) -> Chain | None:
+    """The link tree of the recorded robot, or None if the recording has no description
+    of the layout's joints (then ``/tf`` has no joint frames)."""
+    try:
+        chain = build_chain(parse_description(config.description_toml))
+    except (ConfigError, ValueError):
+        return None
+    return chain if chain.joint_names == config.layout.joint_names else None
 
 
 def _transform(ns: int, sample: TickSample) -> dict[str, Any]:

@@ -87,15 +87,22 @@ class SyntheticLoop:
         if k == 100:
             rec.log(t, "error", "gaitd.safety", "servo FL_knee over temperature")
 
-    def tf_count(self, ticks: int, period_ns: int = 20_000_000) -> int:
-        """``/tf`` messages the recorder writes for ticks 0..ticks-1: the first tick with
-        an attitude, then the first one at least ``period_ns`` after the last written."""
+    def tf_count(self, ticks: int, period_ns: int = 20_000_000, placed: bool = True) -> int:
+        """world → base_link ``/tf`` messages the recorder writes for ticks 0..ticks-1: the
+        first tick with an attitude, then the first one at least ``period_ns`` after the
+        last written; with ``placed`` False, the ticks it writes the joint frames at (the
+        same rule, attitude or not)."""
         count, due = 0, 0
         for k in range(ticks):
             ns = round(k / self.rate_hz * 1e9)
-            if self.tick_values(k)["attitude"] is not None and ns >= due:
+            if (self.tick_values(k)["attitude"] is not None or not placed) and ns >= due:
                 count, due = count + 1, ns + period_ns
         return count
+
+    def frame_count(self, ticks: int) -> int:
+        """All ``/tf`` messages for ticks 0..ticks-1: base_link, and a frame per joint."""
+        joints = len(self.layout.joint_names)
+        return self.tf_count(ticks) + joints * self.tf_count(ticks, placed=False)
 
     @staticmethod
     def event_count(start: int, stop: int) -> int:

@@ -42,7 +42,7 @@ def test_every_message_is_valid_against_its_schema(recorded: dict[str, Recorded]
             seen[channel.topic] = seen.get(channel.topic, 0) + 1
     assert set(seen) == set(CHANNELS)
     assert seen["/tick"] == TICKS
-    assert seen["/tf"] == recorded[robot].loop.tf_count(TICKS)  # 50 Hz at most
+    assert seen["/tf"] == recorded[robot].loop.frame_count(TICKS)  # 50 Hz at most
     assert seen["/command"] == 2 and seen["/status"] == len(range(0, TICKS, 50))
 
 
@@ -84,7 +84,8 @@ def test_the_file_holds_exactly_what_the_loop_fed(recorded: dict[str, Recorded],
 def test_tf_is_the_attitude_as_a_unit_quaternion(recorded: dict[str, Recorded]) -> None:
     rec = recorded["hexapod"]
     with rec.path.open("rb") as stream:
-        _s, _c, message = next(make_reader(stream).iter_messages(topics=["/tf"]))
+        message = next(m for _s, _c, m in make_reader(stream).iter_messages(topics=["/tf"])
+                       if json.loads(m.data)["child_frame_id"] == "base_link")  # not a joint
     tf = json.loads(message.data)
     assert (tf["parent_frame_id"], tf["child_frame_id"]) == ("world", "base_link")
     roll, pitch, yaw = rec.loop.tick_values(1)["attitude"]
@@ -94,7 +95,8 @@ def test_tf_is_the_attitude_as_a_unit_quaternion(recorded: dict[str, Recorded]) 
     stamp = tf["timestamp"]
     assert stamp["sec"] * 10**9 + stamp["nsec"] == message.log_time
     with rec.path.open("rb") as stream:
-        times = [m.log_time for _s, _c, m in make_reader(stream).iter_messages(topics=["/tf"])]
+        times = [m.log_time for _s, _c, m in make_reader(stream).iter_messages(topics=["/tf"])
+                 if json.loads(m.data)["child_frame_id"] == "base_link"]
     assert min(np.diff(times)) >= 20_000_000  # /tf at 50 Hz at most; /tick has them all
 
 

@@ -34,7 +34,7 @@ def test_info_figures_match_what_the_loop_did(recorded: dict[str, Recorded]) -> 
     assert info.mode_seconds["standup"] == pytest.approx(20 / RATE_HZ)
     assert info.gaits == ("tripod",)
     assert info.channels == {"/command": 2, "/log": 3, "/status": 12,
-                             "/tf": recorded["hexapod"].loop.tf_count(TICKS), "/tick": TICKS}
+                             "/tf": recorded["hexapod"].loop.frame_count(TICKS), "/tick": TICKS}
     assert 30 <= info.lateness_p50_us <= 50 and info.lateness_max_us <= 50
 
 

@@ -43,8 +43,9 @@ def _tolerant(robot: str, directory: Path) -> Path:
 
 def _tf(path: Path) -> list[dict[str, dict[str, float]]]:
     with path.open("rb") as stream:
-        return [json.loads(m.data) for _s, _c, m in make_reader(stream).iter_messages(
+        frames = [json.loads(m.data) for _s, _c, m in make_reader(stream).iter_messages(
             topics=["/tf"])]
+    return [f for f in frames if f["child_frame_id"] == "base_link"]  # not the joints
 
 
 def _tilt(q: dict[str, float]) -> float:
