@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
@@ -105,6 +106,24 @@ class ChainJoint:
             return self.turn
         return self.turn @ axis_rotation(self.axis, angle)
 
+    def quaternion(self, angle: float) -> tuple[float, float, float, float]:
+        """:meth:`rotation` as a unit quaternion (x, y, z, w), in plain floats: the recorder
+        turns a frame per joint 50 times a second, and numpy's per-call overhead on
+        3×3 matrices was most of its cost."""
+        x1, y1, z1, w1 = self._turn_quaternion
+        if self.axis is None:
+            return x1, y1, z1, w1
+        s = math.sin(angle / 2)
+        x2, y2, z2, w2 = self.axis[0] * s, self.axis[1] * s, self.axis[2] * s, math.cos(angle / 2)
+        return (w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+                w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2)
+
+    @cached_property
+    def _turn_quaternion(self) -> tuple[float, float, float, float]:
+        return quaternion_of(self.turn)
+
 
 @dataclass(frozen=True)
 class Chain:
@@ -134,12 +153,24 @@ def axis_rotation(axis: Sequence[float], angle: float) -> Matrix:
 
 
 def quaternion_of(m: Matrix) -> tuple[float, float, float, float]:
-    """Unit quaternion (x, y, z, w) of a rotation matrix, w ≥ 0."""
-    w = math.sqrt(max(0.0, 1.0 + m[0, 0] + m[1, 1] + m[2, 2])) / 2
-    x = math.copysign(math.sqrt(max(0.0, 1.0 + m[0, 0] - m[1, 1] - m[2, 2])) / 2, m[2, 1] - m[1, 2])
-    y = math.copysign(math.sqrt(max(0.0, 1.0 - m[0, 0] + m[1, 1] - m[2, 2])) / 2, m[0, 2] - m[2, 0])
-    z = math.copysign(math.sqrt(max(0.0, 1.0 - m[0, 0] - m[1, 1] + m[2, 2])) / 2, m[1, 0] - m[0, 1])
-    return x, y, z, w
+    """Unit quaternion (x, y, z, w) of a rotation matrix, w ≥ 0 (Shepperd's method: from
+    the largest of the four, so no component loses precision in a square root)."""
+    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    k = int(np.argmax([trace, m[0, 0], m[1, 1], m[2, 2]]))
+    if k == 0:
+        r = math.sqrt(1.0 + trace) * 2
+        q = ((m[2, 1] - m[1, 2]) / r, (m[0, 2] - m[2, 0]) / r, (m[1, 0] - m[0, 1]) / r, r / 4)
+    elif k == 1:
+        r = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
+        q = (r / 4, (m[0, 1] + m[1, 0]) / r, (m[0, 2] + m[2, 0]) / r, (m[2, 1] - m[1, 2]) / r)
+    elif k == 2:
+        r = math.sqrt(1.0 - m[0, 0] + m[1, 1] - m[2, 2]) * 2
+        q = ((m[0, 1] + m[1, 0]) / r, r / 4, (m[1, 2] + m[2, 1]) / r, (m[0, 2] - m[2, 0]) / r)
+    else:
+        r = math.sqrt(1.0 - m[0, 0] - m[1, 1] + m[2, 2]) * 2
+        q = ((m[0, 2] + m[2, 0]) / r, (m[1, 2] + m[2, 1]) / r, r / 4, (m[1, 0] - m[0, 1]) / r)
+    x, y, z, w = (float(v) for v in q)
+    return (x, y, z, w) if w >= 0 else (-x, -y, -z, -w)
 
 
 def rpy_of(m: Matrix) -> Vector:

@@ -10,7 +10,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from firmware_host.description.kinematics import Chain, quaternion_of
+from firmware_host.description.kinematics import Chain
 from firmware_host.jsonsafe import nullable
 from firmware_host.recording.records import RecordLayout, TickSample
 
@@ -87,7 +87,7 @@ def joint_transforms(ns: int, chain: Chain, positions: Sequence[float]) -> list[
     for joint in chain.moving:
         assert joint.index is not None
         x, y, z = joint.origin
-        qx, qy, qz, qw = quaternion_of(joint.rotation(positions[joint.index]))
+        qx, qy, qz, qw = joint.quaternion(positions[joint.index])
         out.append({
             "timestamp": timestamp(ns),
             "parent_frame_id": joint.parent,
