@@ -24,6 +24,7 @@ from firmware_host.telemetry import (
     TICK_STREAMS,
     Payload,
     loop_payload,
+    pose_payload,
     recorded_command,
     status_payload,
 )
@@ -110,6 +111,8 @@ class ServiceLinks:
                 if link.due("loop", now):
                     snapshot = loop.snapshot()
                     link.publish("loop", loop_payload(record.tick, snapshot, overruns_total), now)
+                if record.pose is not None and link.due("pose", now):
+                    link.publish("pose", pose_payload(record), now)
             link.status(self._status_payload(record), now)
         if self.recorder is not None:
             self._record(self.recorder, record)

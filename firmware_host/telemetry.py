@@ -104,6 +104,16 @@ LEG_STREAM = "cpg"
 """The one stream that needs the record's leg states."""
 
 
+def pose_payload(record: TickRecord) -> Payload:
+    """``telemetry/pose``: the body in the world, x, y, z [m], roll, pitch, yaw [rad] (live
+    only, and only where something knows it: the simulated world's ground truth in ``gaitd
+    sim``; a recording keeps it in ``/tf``)."""
+    assert record.pose is not None, "published only for a record with a pose"
+    x, y, z, roll, pitch, yaw = record.pose
+    return {"tick": record.tick, "x": x, "y": y, "z": z, "roll": roll, "pitch": pitch,
+            "yaw": yaw}
+
+
 def loop_payload(tick: int, snapshot: LoopSnapshot, overruns_total: int) -> Payload:
     """``telemetry/loop``: loop statistics of the last second (live only: a recording
     keeps each tick's lateness, not the loop's work time)."""

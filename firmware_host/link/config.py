@@ -16,6 +16,7 @@ The robot description's ``[zenoh]`` table (all keys optional)::
     imu = 25
     cpg = 25
     loop = 5
+    pose = 25                          # only where the pose is known: gaitd sim
 
 Without a config file gaitd's defaults hold: peer mode, listen on ``tcp/127.0.0.1:7447``
 only, no scouting of any kind. With a config file the file decides, except that endpoints
@@ -38,7 +39,8 @@ from firmware_host.link.errors import LinkConfigError
 from firmware_host.link.keys import DEFAULT_PREFIX, STREAMS, RobotKeys, check_prefix
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
-DEFAULT_TELEMETRY_HZ: Mapping[str, float] = {"joints": 25.0, "imu": 25.0, "cpg": 25.0, "loop": 5.0}
+DEFAULT_TELEMETRY_HZ: Mapping[str, float] = {"joints": 25.0, "imu": 25.0, "cpg": 25.0, "loop": 5.0,
+                                              "pose": 25.0}
 """Enough for a live view (``gaitd watch`` redraws at 5 Hz); every tick is in the MCAP
 recording. Rates that divide each other put several streams on one tick, where their puts
 share one wake-up of Zenoh's transmit task (see :class:`~firmware_host.link.rate.PeriodGate`).

@@ -4,7 +4,8 @@ Every key starts with ``<prefix>/<robot-id>/`` (prefix ``gaitd`` unless configur
 the robot id is always the second segment and access-control rules and wildcards such as
 ``gaitd/*/alive`` stay simple (docs/ref/runtime.md §1.4)::
 
-    <prefix>/<id>/telemetry/joints|imu|cpg|loop   publishers, JSON, congestion control DROP
+    <prefix>/<id>/telemetry/joints|imu|cpg|loop|pose   publishers, JSON, congestion
+                                                       control DROP (pose: gaitd sim only)
     <prefix>/<id>/status                          publisher, on change and at 1 Hz
     <prefix>/<id>/log                             publisher, log events
     <prefix>/<id>/cmd/<verb>                      one queryable on cmd/**, JSON arguments
@@ -17,7 +18,7 @@ import re
 from dataclasses import dataclass
 
 DEFAULT_PREFIX = "gaitd"
-STREAMS: tuple[str, ...] = ("joints", "imu", "cpg", "loop")
+STREAMS: tuple[str, ...] = ("joints", "imu", "cpg", "loop", "pose")
 
 _SEGMENT = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
 

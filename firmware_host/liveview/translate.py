@@ -6,7 +6,8 @@ returns each new sample once as ``(topic, message)`` pairs, built by the recordi
 own message functions (:mod:`firmware_host.recording.messages`):
 
     telemetry/joints  -> /joint_states, and the /tf of every joint (measured angles)
-    telemetry/imu     -> /tf world -> base_link (the attitude; level while it is stale)
+    telemetry/pose    -> /tf world -> base_link (gaitd sim: where the simulated body is)
+    telemetry/imu     -> /tf world -> base_link (a robot: the attitude; level while stale)
     telemetry/cpg     -> /gait
     joints+imu+cpg    -> /tick, once the three of one tick are in (and a status)
     status            -> /status
@@ -56,6 +57,7 @@ class LiveTranslator:
         self._angles = DrawnAngles(len(self._joint_names))
         self._pending: Mapping[str, Any] | None = None  # joints waiting for imu and cpg
         self._mismatch_told = False
+        self._posed = False  # the robot publishes its pose: base_link follows it, not the IMU
 
     def take(self, view: RobotView, ns: int) -> Out:
         """Messages for everything in ``view`` not taken before; ``ns`` [ns since the
@@ -65,12 +67,17 @@ class LiveTranslator:
         joints = self._new(view.telemetry.get("joints"), "joints")
         imu = self._new(view.telemetry.get("imu"), "imu")
         cpg = self._new(view.telemetry.get("cpg"), "cpg")
+        pose = self._new(view.telemetry.get("pose"), "pose")
         if joints is not None:
             self._joints(joints, ns, out)
             if self._pending is not None:
                 self._tick(self._pending, view, ns, out)
             self._pending = joints
-        if imu is not None:
+        if pose is not None:
+            self._posed = True
+            out.append(("/tf", frame_transform(ns, (pose["roll"], pose["pitch"], pose["yaw"]),
+                                               (pose["x"], pose["y"], pose["z"]))))
+        if imu is not None and not self._posed:
             out.append(("/tf", _base_transform(imu, ns)))
         if cpg is not None:
             out.append(("/gait", gait_diagram(cpg, ns)))

@@ -5,8 +5,9 @@ off, 127.0.0.1), ``gaitd foxglove`` serves it on a free port of 127.0.0.1, and t
 viewers speak the Foxglove WebSocket protocol to it (:mod:`fgclient`). They check what
 the Foxglove app relies on: the advertised channels and schemas, live messages at the
 telemetry rates that validate against their schemas, a URDF the 3D panel can draw whose
-links are the ``/tf`` frames, joints that move; then the robot restarts and the view
-follows it without a reconnect.
+links are the ``/tf`` frames, joints that move and a body that walks through the world as
+the simulated one does; then the robot restarts and the view follows it without a
+reconnect.
 """
 
 from __future__ import annotations
@@ -116,7 +117,10 @@ def rig(config: Path) -> Iterator[Rig]:
 @pytest.fixture
 def viewers(rig: Rig) -> Iterator[list[Viewer]]:
     with ExitStack() as stack:
-        yield [Viewer(stack.enter_context(dial(rig.url))) for _ in range(2)]
+        opened = [Viewer(stack.enter_context(dial(rig.url))) for _ in range(2)]
+        for viewer in opened:
+            stack.callback(viewer.close)
+        yield opened
 
 
 def rate(received: Received, topic: str) -> float:
@@ -131,15 +135,15 @@ def test_two_viewers_see_the_walking_robot_live_and_through_a_restart(
 ) -> None:
     assert rig.url.startswith("ws://127.0.0.1:")
     for viewer in viewers:
-        channels = viewer.advertised()
+        channels = viewer.advertised(LIVE_CHANNELS)
         assert set(channels) == set(LIVE_CHANNELS)
         for topic, channel in channels.items():
             assert channel["encoding"] == "json" and channel["schemaEncoding"] == "jsonschema"
             assert channel["schemaName"] == LIVE_CHANNELS[topic]["title"]
             assert json.loads(channel["schema"]) == LIVE_CHANNELS[topic]
         viewer.subscribe_all()
-    got = [viewer.collect(WINDOW_S / 2) for viewer in viewers]
-    got = [viewer.collect(WINDOW_S / 2) for viewer in viewers]  # both running together
+    time.sleep(WINDOW_S)
+    got = [viewer.collect(0.0) for viewer in viewers]  # both read all along
 
     rates = {topic: rate(got[0], topic) for topic in ("/tick", "/joint_states", "/gait")}
     print("live rates [Hz]:", {t: round(r, 2) for t, r in rates.items()},
@@ -166,6 +170,10 @@ def test_two_viewers_see_the_walking_robot_live_and_through_a_restart(
     assert {f["parent_frame_id"] for f in frames} <= links | {"world"}
     coxa = [f["rotation"]["z"] for f in frames if f["child_frame_id"] == "FL_coxa_link"]
     assert max(coxa) - min(coxa) > 0.05, "the walking thigh turns its coxa"
+    body = [f["translation"] for f in frames if f["child_frame_id"] == "base_link"]
+    assert len(body) > 0.8 * STREAM_HZ * WINDOW_S  # the pose stream, at its rate
+    assert body[-1]["x"] - body[0]["x"] > 0.05, "the simulated body walks forward in world"
+    assert min(b["z"] for b in body) > 0.05, "at the simulated trunk's height, not zero"
 
     last_tick = got[0].of("/tick")[-1]["tick"]
     code, printed = stop(rig.sim)
@@ -181,4 +189,6 @@ def test_two_viewers_see_the_walking_robot_live_and_through_a_restart(
         after = viewers[1].collect(1.0).of("/tick")
         fresh = [m["tick"] for m in after if m["tick"] < last_tick]  # a new run counts anew
     assert fresh, "no /tick from the restarted robot within 60 s"
-    assert any("is alive" in m["message"] for m in viewers[1].received.of("/log"))
+    logs = [m["message"] for m in viewers[1].collect(0.0).of("/log")]
+    gone_at = logs.index("robot 'hexapod' went away; waiting for it to come back")
+    assert "robot 'hexapod' is alive" in logs[gone_at:], logs

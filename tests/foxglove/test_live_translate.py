@@ -79,6 +79,22 @@ def test_each_sample_becomes_its_messages_once_and_they_validate(description: An
     assert [t for t, _ in translator.take(view, NS + 2)] == ["/gait"]
 
 
+def test_base_link_follows_the_simulated_pose_once_there_is_one(description: Any) -> None:
+    translator = LiveTranslator(build_chain(description))
+    view = RobotView("hexapod")
+    view.telemetry["imu"] = imu(1, roll=0.1)
+    first = [m for t, m in translator.take(view, NS) if t == "/tf"]
+    assert [f["translation"] for f in first] == [{"x": 0.0, "y": 0.0, "z": 0.0}]  # a robot
+    view.telemetry["pose"] = {"tick": 2, "x": 0.5, "y": -0.1, "z": 0.12, "roll": 0.0,
+                              "pitch": 0.0, "yaw": 0.2}
+    view.telemetry["imu"] = imu(2, roll=0.1)
+    posed = [m for t, m in translator.take(view, NS) if t == "/tf"]
+    assert len(posed) == 1 and posed[0]["translation"] == {"x": 0.5, "y": -0.1, "z": 0.12}
+    valid("/tf", posed[0])
+    view.telemetry["imu"] = imu(3, roll=0.1)
+    assert translator.take(view, NS) == []  # the IMU no longer moves base_link
+
+
 def test_a_tick_waits_for_a_status_and_its_imu_and_cpg_samples(description: Any) -> None:
     translator = LiveTranslator(build_chain(description))
     view = RobotView("hexapod")

@@ -23,7 +23,8 @@ def test_defaults_listen_on_loopback_only_with_no_scouting() -> None:
     config = LinkConfig.from_description({}, "hexapod")
     assert config.keys.base == "gaitd/hexapod"
     assert (config.mode, config.listen, config.connect) == ("peer", ("tcp/127.0.0.1:7447",), ())
-    assert config.telemetry_hz == {"joints": 25.0, "imu": 25.0, "cpg": 25.0, "loop": 5.0}
+    assert config.telemetry_hz == {"joints": 25.0, "imu": 25.0, "cpg": 25.0, "loop": 5.0,
+                                   "pose": 25.0}
     assert effective(config, "mode") == "peer"
     assert effective(config, "listen/endpoints") == ["tcp/127.0.0.1:7447"]
     assert effective(config, "scouting/multicast/enabled") is False
@@ -40,7 +41,8 @@ def test_table_values_and_cli_overrides() -> None:
     assert config.keys.alive == "lab/gaitd/hexapod/alive"
     assert config.mode == "client" and config.connect == ("tcp/10.0.0.2:7447",)
     assert (config.command_rate, config.command_burst) == (5.0, 2)
-    assert config.telemetry_hz == {"joints": 0.0, "imu": 25.0, "cpg": 25.0, "loop": 1.5}
+    assert config.telemetry_hz == {"joints": 0.0, "imu": 25.0, "cpg": 25.0, "loop": 1.5,
+                                   "pose": 25.0}
 
     parser = argparse.ArgumentParser()
     add_robot_link_arguments(parser)

@@ -25,13 +25,13 @@ from firmware_host.clock import LoopStats, TickTiming
 from firmware_host.link import STREAMS, RobotLink
 from firmware_host.recording.records import RecordLayout
 from firmware_host.service_io import ServiceLinks
-from firmware_host.telemetry import TICK_STREAMS, loop_payload, status_payload
+from firmware_host.telemetry import TICK_STREAMS, loop_payload, pose_payload, status_payload
 from firmware_host.tick_record import LegStates, TickRecord
 
 JOINTS = tuple(f"{leg}_{j}" for leg in LEGS for j in ("yaw", "knee", "ankle"))
 LAYOUT = RecordLayout("hexapod", JOINTS, LEGS)
 # A 7 Hz stream falls on other ticks than the 25 and 50 Hz ones.
-RATES = {"joints": 25.0, "imu": 50.0, "cpg": 7.0, "loop": 5.0}
+RATES = {"joints": 25.0, "imu": 50.0, "cpg": 7.0, "loop": 5.0, "pose": 25.0}
 
 
 def _plain_publish(
@@ -43,6 +43,8 @@ def _plain_publish(
             link.publish(stream, payload(record), now)
     if link.due("loop", now):
         link.publish("loop", loop_payload(record.tick, loop.snapshot(), overruns), now)
+    if record.pose is not None and link.due("pose", now):
+        link.publish("pose", pose_payload(record), now)
     link.status(status_payload(record.mode, record.command, record.faults), now)
 
 
@@ -78,7 +80,8 @@ def _records(rng: random.Random) -> list[tuple[float, TickRecord]]:
             np.cos(np.arange(len(JOINTS)) + k * 0.02), measured,
             LegStates("tripod", phase % (2 * math.pi), np.ones(len(LEGS)),
                       np.zeros(len(LEGS)), 0.01 * np.sin(phase), np.sin(phase) > 0, 0.5),
-            None, faults,
+            None if k % 200 < 20 else (0.001 * k, 0.0, 0.1, 0.0, 0.0, 0.01),  # a pose, mostly
+            faults,
         )))
     return out
 
