@@ -189,6 +189,10 @@ def test_two_viewers_see_the_walking_robot_live_and_through_a_restart(
         after = viewers[1].collect(1.0).of("/tick")
         fresh = [m["tick"] for m in after if m["tick"] < last_tick]  # a new run counts anew
     assert fresh, "no /tick from the restarted robot within 60 s"
-    logs = [m["message"] for m in viewers[1].collect(0.0).of("/log")]
-    gone_at = logs.index("robot 'hexapod' went away; waiting for it to come back")
-    assert "robot 'hexapod' is alive" in logs[gone_at:], logs
+    back: list[str] = []
+    deadline = time.monotonic() + 10  # liveliness and data travel apart
+    while not back and time.monotonic() < deadline:
+        logs = [m["message"] for m in viewers[1].collect(0.2).of("/log")]
+        gone_at = logs.index("robot 'hexapod' went away; waiting for it to come back")
+        back = [m for m in logs[gone_at:] if m == "robot 'hexapod' is alive"]
+    assert back, logs
