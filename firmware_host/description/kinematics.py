@@ -76,7 +76,7 @@ Shape = Capsule | Sphere | Box | Disc
 
 
 @dataclass(frozen=True)
-class Link:
+class ChainLink:
     name: str
     shapes: tuple[Shape, ...]
 
@@ -130,7 +130,7 @@ class Chain:
     """Links and joints in parent-before-child order, rooted at :data:`BASE_LINK`."""
 
     robot_id: str
-    links: tuple[Link, ...]
+    links: tuple[ChainLink, ...]
     joints: tuple[ChainJoint, ...]
 
     @property
@@ -187,10 +187,10 @@ def build_chain(description: RobotDescription) -> Chain:
     index = {j.name: i for i, j in enumerate(description.joints)}
     roles = _roles(description)
     if description.kind == "hexapod":
-        base = Link(BASE_LINK, (Disc(body.trunk[0] / 2, body.trunk[2]),))
+        base = ChainLink(BASE_LINK, (Disc(body.trunk[0] / 2, body.trunk[2]),))
     else:
-        base = Link(BASE_LINK, (Box(body.trunk),))
-    links: list[Link] = [base]
+        base = ChainLink(BASE_LINK, (Box(body.trunk),))
+    links: list[ChainLink] = [base]
     joints: list[ChainJoint] = []
     build = _hexapod_leg if description.kind == "hexapod" else _quadruped_leg
     for geometry in leg_geometries(description):
@@ -236,22 +236,22 @@ def _hinge(role: str, parent: str, child: str, origin: Vector, axis: Vector, *,
                       turn if mount is None else mount @ turn, axis)
 
 
-def _foot(leg: str, parent: str, at: Vector, radius: float) -> tuple[Link, ChainJoint]:
+def _foot(leg: str, parent: str, at: Vector, radius: float) -> tuple[ChainLink, ChainJoint]:
     name = f"{leg}_foot"
-    return Link(name, (Sphere((0.0, 0.0, 0.0), radius),)), \
+    return ChainLink(name, (Sphere((0.0, 0.0, 0.0), radius),)), \
         ChainJoint(f"{leg}_foot_fixed", parent, name, at, np.eye(3))
 
 
 def _hexapod_leg(leg: LegGeometry, roles: Mapping[str, JointDescription], foot_r: float
-                 ) -> tuple[list[Link], list[ChainJoint]]:
+                 ) -> tuple[list[ChainLink], list[ChainJoint]]:
     coxa, femur, tibia = leg.segments
     d_thigh, d_knee, d_ankle = leg.direction
     n_thigh, n_knee, n_ankle = leg.neutral
     names = [f"{leg.name}_{s}_link" for s in ("coxa", "femur", "tibia")]
     links = [
-        Link(names[0], (Capsule((0, 0, 0), (coxa, 0, 0), _RADIUS["coxa"]),)),
-        Link(names[1], (Capsule((0, 0, 0), (femur, 0, 0), _RADIUS["femur"]),)),
-        Link(names[2], (Capsule((0, 0, 0), (0, 0, -tibia + foot_r), _RADIUS["tibia"]),)),
+        ChainLink(names[0], (Capsule((0, 0, 0), (coxa, 0, 0), _RADIUS["coxa"]),)),
+        ChainLink(names[1], (Capsule((0, 0, 0), (femur, 0, 0), _RADIUS["femur"]),)),
+        ChainLink(names[2], (Capsule((0, 0, 0), (0, 0, -tibia + foot_r), _RADIUS["tibia"]),)),
     ]
     joints = [
         _hinge("thigh", BASE_LINK, names[0], (*leg.mount, 0.0), (0, 0, leg.side * d_thigh),
@@ -264,7 +264,7 @@ def _hexapod_leg(leg: LegGeometry, roles: Mapping[str, JointDescription], foot_r
 
 
 def _quadruped_leg(leg: LegGeometry, roles: Mapping[str, JointDescription], foot_r: float
-                   ) -> tuple[list[Link], list[ChainJoint]]:
+                   ) -> tuple[list[ChainLink], list[ChainJoint]]:
     thigh_len, shank_len = leg.segments
     d_thigh, d_knee = leg.direction
     n_thigh, n_knee = leg.neutral
@@ -273,18 +273,18 @@ def _quadruped_leg(leg: LegGeometry, roles: Mapping[str, JointDescription], foot
     angle = QUAD_THIGH_ANGLE - QUAD_KNEE_BEND  # shank from the vertical at neutral
     foot = (-shank_len * math.sin(angle), 0.0, -shank_len * math.cos(angle))
     thigh_name, shank_name = f"{leg.name}_thigh_link", f"{leg.name}_shank_link"
-    links: list[Link] = []
+    links: list[ChainLink] = []
     joints: list[ChainJoint] = []
     parent, origin = BASE_LINK, (*leg.mount, 0.0)
     hip = roles.get("hip")
     if hip is not None:
         hip_name = f"{leg.name}_hip_link"
-        links.append(Link(hip_name, (Sphere((0, 0, 0), _RADIUS["hip"]),)))
+        links.append(ChainLink(hip_name, (Sphere((0, 0, 0), _RADIUS["hip"]),)))
         joints.append(_hinge("hip", parent, hip_name, origin, (hip.direction, 0, 0),
                              neutral=hip.neutral))
         parent, origin = hip_name, (0.0, 0.0, 0.0)
-    links += [Link(thigh_name, (Capsule((0, 0, 0), knee, _RADIUS["thigh"]),)),
-              Link(shank_name, (Capsule((0, 0, 0), foot, _RADIUS["shank"]),))]
+    links += [ChainLink(thigh_name, (Capsule((0, 0, 0), knee, _RADIUS["thigh"]),)),
+              ChainLink(shank_name, (Capsule((0, 0, 0), foot, _RADIUS["shank"]),))]
     joints += [_hinge("thigh", parent, thigh_name, origin, (0, d_thigh, 0), neutral=n_thigh),
                _hinge("knee", thigh_name, shank_name, knee, (0, -d_knee, 0), neutral=n_knee)]
     foot_link, foot_joint = _foot(leg.name, shank_name, foot, foot_r)

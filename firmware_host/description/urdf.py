@@ -23,8 +23,8 @@ from firmware_host.description.kinematics import (
     Capsule,
     Chain,
     ChainJoint,
+    ChainLink,
     Disc,
-    Link,
     Shape,
     Sphere,
     Vector,
@@ -58,7 +58,7 @@ def _f(*values: float) -> str:
     return " ".join(f"{v:.12g}" for v in values)
 
 
-def _link(root: ET.Element, link: Link) -> None:
+def _link(root: ET.Element, link: ChainLink) -> None:
     element = ET.SubElement(root, "link", name=link.name)
     material = "trunk" if link.name == "base_link" else \
         "foot" if link.name.endswith("_foot") else "leg"

@@ -5,7 +5,7 @@ beside the older ``foxglove.websocket.v1``). Text frames are JSON with an ``op``
 ``serverInfo`` first, then ``advertise`` with the channels (id, topic, encoding,
 schemaName, schema, schemaEncoding); the client sends ``subscribe`` with its own
 subscription ids. Message data is binary: opcode 0x01, uint32 subscription id, uint64
-timestamp [ns], both little-endian, then the payload (foxglove/ws-protocol docs/spec.md).
+timestamp [ns], both little-endian, then the payload (the spec of foxglove/ws-protocol).
 
 Like the app, a viewer reads all the time (a thread): a client that stops reading has
 the server drop its oldest messages, which is the server's right, not a failure.
