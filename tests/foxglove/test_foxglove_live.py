@@ -22,6 +22,7 @@ import time
 import xml.etree.ElementTree as ET
 from collections.abc import Iterator
 from contextlib import ExitStack
+from itertools import pairwise
 from pathlib import Path
 
 import jsonschema
@@ -158,6 +159,9 @@ def test_two_viewers_see_the_walking_robot_live_and_through_a_restart(
         ticks = [m["tick"] for m in received.of("/tick")]
         assert ticks == sorted(set(ticks)), "each tick once, in order"
         assert {m["mode"] for m in received.of("/tick")} == {"walk"}
+        times = [m["t"] for m in received.of("/tick")]  # the robot's own timing, per tick
+        assert all(b > a for a, b in pairwise(times)) and times[0] > 0
+        assert all(m["dt"] > 0 and m["lateness_us"] != 0 for m in received.of("/tick"))
         assert len(received.of("/status")) >= 1 and len(received.of("/robot_description")) >= 1
 
     description = load_description(shipped_description_path("hexapod"))
