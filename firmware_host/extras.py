@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import importlib.util
 
-EXTRA_OF: dict[str, str] = {"mujoco": "sim", "matplotlib": "plot"}
+# gaitd foxglove, the live view (issue 14), serves Foxglove with foxglove-sdk.
+EXTRA_OF: dict[str, str] = {"mujoco": "sim", "matplotlib": "plot", "foxglove": "live"}
 VERB_NEEDS: dict[str, tuple[str, ...]] = {
     "plot": ("matplotlib",),
     "tune": ("mujoco", "matplotlib"),  # the twin's episodes, the fitness plot (Fig. 16)

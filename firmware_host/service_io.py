@@ -25,6 +25,7 @@ from firmware_host.telemetry import (
     Payload,
     health_payload,
     loop_payload,
+    pose_payload,
     recorded_command,
     status_payload,
 )
@@ -120,6 +121,8 @@ class ServiceLinks:
                     link.publish("loop", loop_payload(record.tick, snapshot, overruns_total), now)
                 if self.health is not None and link.due("health", now):
                     link.publish("health", health_payload(record.tick, self.health()), now)
+                if record.pose is not None and link.due("pose", now):
+                    link.publish("pose", pose_payload(record), now)
             link.status(self._status_payload(record), now)
         if self.recorder is not None:
             self._record(self.recorder, record)

@@ -49,9 +49,13 @@ def recorded_command(record: TickRecord) -> Payload:
 
 
 def joints_payload(record: TickRecord) -> Payload:
-    """``telemetry/joints``: targets after the safety stage and measured positions [rad]."""
+    """``telemetry/joints``: the tick's timing (``t``, ``dt`` [s], ``lateness_us``), targets
+    after the safety stage and measured positions [rad]."""
     return {
         "tick": record.tick,
+        "t": record.t,
+        "dt": record.dt,
+        "lateness_us": record.lateness_us,
         "name": list(record.layout.joint_names),
         "target": record.target.tolist(),
         "measured": nullable(record.measured.tolist()),
@@ -106,6 +110,16 @@ def health_payload(tick: int, health: Payload) -> Payload:
     ``missed`` replies since start, ``responding`` now
     (:meth:`firmware_host.hardware.Hardware.joint_health`)."""
     return {"tick": tick, **health}
+
+
+def pose_payload(record: TickRecord) -> Payload:
+    """``telemetry/pose``: the body in the world, x, y, z [m], roll, pitch, yaw [rad] (live
+    only, and only where something knows it: the simulated world's ground truth in ``gaitd
+    sim``; a recording keeps it in ``/tf``)."""
+    assert record.pose is not None, "published only for a record with a pose"
+    x, y, z, roll, pitch, yaw = record.pose
+    return {"tick": record.tick, "x": x, "y": y, "z": z, "roll": roll, "pitch": pitch,
+            "yaw": yaw}
 
 
 def loop_payload(tick: int, snapshot: LoopSnapshot, overruns_total: int) -> Payload:

@@ -16,6 +16,7 @@ The robot description's ``[zenoh]`` table (all keys optional)::
     imu = 25
     cpg = 25
     loop = 5
+    pose = 25                          # only where the pose is known: gaitd sim
 
 Without a config file gaitd's defaults hold: peer mode, listen on ``tcp/127.0.0.1:7447``
 only, no scouting of any kind. With a config file the file decides, except that endpoints
@@ -39,7 +40,7 @@ from firmware_host.link.keys import DEFAULT_PREFIX, STREAMS, RobotKeys, check_pr
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 DEFAULT_TELEMETRY_HZ: Mapping[str, float] = {
-    "joints": 25.0, "imu": 25.0, "cpg": 25.0, "loop": 5.0, "health": 1.0,
+    "joints": 25.0, "imu": 25.0, "cpg": 25.0, "loop": 5.0, "health": 1.0, "pose": 25.0,
 }
 """Enough for a live view (``gaitd watch`` redraws at 5 Hz); every tick is in the MCAP
 recording. Rates that divide each other put several streams on one tick, where their puts

@@ -7,9 +7,10 @@ is the wall-clock start of the recording plus ``t``, in nanoseconds since the Un
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
+from firmware_host.description.kinematics import Chain
 from firmware_host.jsonsafe import nullable
 from firmware_host.recording.records import RecordLayout, TickSample
 
@@ -75,6 +76,42 @@ def frame_transform(ns: int, attitude: tuple[float, float, float],
         "translation": {"x": x, "y": y, "z": z},
         "rotation": quaternion(*attitude),
     }
+
+
+def joint_transforms(ns: int, chain: Chain, positions: Sequence[float]) -> list[Message]:
+    """``/tf`` of every moving joint of ``chain``: its child link in its parent link at the
+    joint's angle in ``positions`` (the joint vector, layout order) [rad]. With the
+    world → ``base_link`` transform they place every link of the URDF
+    (:mod:`firmware_host.description.urdf`), so Foxglove's 3D panel moves the legs."""
+    out = []
+    for joint in chain.moving:
+        assert joint.index is not None
+        x, y, z = joint.origin
+        qx, qy, qz, qw = joint.quaternion(positions[joint.index])
+        out.append({
+            "timestamp": timestamp(ns),
+            "parent_frame_id": joint.parent,
+            "child_frame_id": joint.child,
+            "translation": {"x": x, "y": y, "z": z},
+            "rotation": {"x": qx, "y": qy, "z": qz, "w": qw},
+        })
+    return out
+
+
+class DrawnAngles:
+    """The joint angles the ``/tf`` joint frames show [rad]: each joint's last measured
+    angle, its target until it has one (a joint is not measured every tick)."""
+
+    def __init__(self, joints: int) -> None:
+        self._last = [math.nan] * joints
+
+    def update(self, measured: Sequence[float | None], target: Sequence[float]) -> list[float]:
+        """Take this tick's ``measured`` (NaN or None: not measured) and ``target`` angles."""
+        for i, value in enumerate(measured):
+            if value is not None and math.isfinite(value):
+                self._last[i] = float(value)
+        return [last if math.isfinite(last) else float(t)
+                for last, t in zip(self._last, target, strict=True)]
 
 
 def log_message(ns: int, level: int, name: str, message: str) -> Message:
