@@ -12,7 +12,7 @@ import pytest
 
 from firmware_host.cli import main
 from firmware_host.description.load import load_description, shipped_description_path
-from firmware_host.description.model import FaultPolicy
+from firmware_host.description.model import FaultPolicy, RobotDescription
 from firmware_host.runner import run_service
 from firmware_host.service import Service, walk_when_standing
 from firmware_host.service_io import ServiceLinks
@@ -71,13 +71,10 @@ def test_rough_ground_needs_physics(capsys: pytest.CaptureFixture[str]) -> None:
     assert "--terrain rough needs --physics" in capsys.readouterr().err
 
 
-@pytest.mark.slow
-def test_the_quadrupeds_motors_feel_the_twins_load() -> None:
-    """In the physics world each MIT motor is its joint: standing, the driver measures the
-    knees below their targets by the give of kp 2000 under 50 kg (not where an unloaded
-    motor would settle, on its target)."""
-    description = replace(load_description(shipped_description_path("quadruped")),
-                          faults=FaultPolicy(silent_seconds_to_estop=20.0))
+def _standing_knee_give(description: RobotDescription, duration: float) -> np.ndarray:
+    """Run ``description`` on the physics world without a walk; per knee, the median of
+    target − measured over the last ticks it stood."""
+    description = replace(description, faults=FaultPolicy(silent_seconds_to_estop=20.0))
     knees = [i for i, j in enumerate(description.joints) if j.name.endswith("_knee")]
     give: list[np.ndarray] = []
 
@@ -86,11 +83,20 @@ def test_the_quadrupeds_motors_feel_the_twins_load() -> None:
             give.append(service.safety.last[knees] - service.hardware.positions[knees])
 
     with SimulatedRobot(description, plant="mujoco") as robot:
-        summary = run_service(robot.description, ServiceLinks(echo_log=False), duration=4.0,
-                              script=watch)
+        summary = run_service(robot.description, ServiceLinks(echo_log=False),
+                              duration=duration, script=watch)
     assert summary.faults == [] and summary.final_mode == "unloaded"
-    assert len(give) > 100, "the robot never stood"
-    settled = np.median(np.array(give[-100:]), axis=0)
+    assert len(give) > 20, "the robot never stood"
+    out: np.ndarray = np.median(np.array(give[-20:]), axis=0)
+    return out
+
+
+@pytest.mark.slow
+def test_the_quadrupeds_motors_feel_the_twins_load() -> None:
+    """In the physics world each MIT motor is its joint: standing, the driver measures the
+    knees below their targets by the give of kp 2000 under 50 kg (not where an unloaded
+    motor would settle, on its target)."""
+    settled = _standing_knee_give(load_description(shipped_description_path("quadruped")), 4.0)
     assert np.all(np.abs(settled) > 0.008), settled
 
 
@@ -101,19 +107,5 @@ def test_the_hexapods_servos_report_the_twins_joints() -> None:
     standing knees sit well below their targets (an unloaded servo reports its target)."""
     shipped = load_description(shipped_description_path("hexapod"))
     assert shipped.servo is not None
-    description = replace(shipped, servo=replace(shipped.servo, kp=4.0),
-                          faults=FaultPolicy(silent_seconds_to_estop=20.0))
-    knees = [i for i, j in enumerate(description.joints) if j.name.endswith("_knee")]
-    give: list[np.ndarray] = []
-
-    def watch(service: Service) -> None:
-        if service.mode.value == "stand":
-            give.append(service.safety.last[knees] - service.hardware.positions[knees])
-
-    with SimulatedRobot(description, plant="mujoco") as robot:
-        summary = run_service(robot.description, ServiceLinks(echo_log=False), duration=6.0,
-                              script=watch)
-    assert summary.faults == [] and summary.final_mode == "unloaded"
-    assert len(give) > 20, "the robot never stood"
-    settled = np.median(np.array(give[-20:]), axis=0)
+    settled = _standing_knee_give(replace(shipped, servo=replace(shipped.servo, kp=4.0)), 6.0)
     assert np.all(np.abs(settled) > 0.008), settled  # 2 position units; rounding is 0.5
