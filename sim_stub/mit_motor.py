@@ -62,8 +62,8 @@ from drivers.mit_can.models import MotorLimits, limits_for
 
 _SUBSTEP = 0.0005  # [s] integration step of the joint dynamics
 _MAX_GAP = 1.0  # [s] longer gaps between two steps are integrated as this long
-_POLL = 0.001  # [s] how often the serving thread wakes without traffic (it integrates)
-_IDLE_POLL = 0.01  # [s] the same when a plant integrates: only watchdogs and due replies
+_POLL = 0.01  # [s] the longest the serving thread sleeps without traffic: it wakes for
+# frames and due replies; the joints are integrated up to each wake-up, whenever it comes
 _IDLE = MitCommand(position=0.0, velocity=0.0, kp=0.0, kd=0.0, torque=0.0)
 
 BusError = Literal["bus_off", "restarted", "error_passive", "error_active", "ack"]
@@ -352,11 +352,9 @@ class SimMitMotors:
 
     def _run(self) -> None:
         while not self._stop.is_set():
-            timeout = _POLL
-            if not self._dynamics:
-                with self.lock:
-                    due = self._pending[0][0] - time.monotonic() if self._pending else _IDLE_POLL
-                timeout = min(max(due, 0.0), _IDLE_POLL)
+            with self.lock:
+                due = self._pending[0][0] - time.monotonic() if self._pending else _POLL
+            timeout = min(max(due, 0.0), _POLL)
             try:
                 msg = self._bus.recv(timeout=timeout)
             except can.CanError:
