@@ -30,13 +30,21 @@ Choices the paper leaves open, made here:
   feedback gains and 30 × 70 evaluations this is ample.
 - **Failures.** An objective may return −inf for a failed evaluation (a fall); it loses
   every comparison. NaN is refused.
+
+A run can be stopped after any generation and continued: :class:`DEState` is the
+population, its fitness, the generator's state and the history after a generation
+(``on_state`` receives it), and ``resume=`` continues from it exactly as if the run had
+never stopped — every random draw comes from the one generator, in generation order,
+never from the objective, so where and in which order the objective's work ran cannot
+change the run.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -78,6 +86,39 @@ class DEResult:
     @property
     def evaluations(self) -> int:
         return self.history[-1].evaluations
+
+
+@dataclass(frozen=True)
+class DEState:
+    """A run after generation ``history[-1].index``: the population ``x`` (N, d), its
+    fitness (N,), the generator's ``rng`` state (numpy's ``bit_generator.state``) and the
+    history so far. :meth:`to_json` / :meth:`from_json` round-trip it exactly (floats as
+    their shortest repr, −inf as ``-Infinity``)."""
+
+    x: FloatArray
+    fit: FloatArray
+    rng: dict[str, Any]
+    history: tuple[Generation, ...]
+
+    @property
+    def generation(self) -> int:
+        return self.history[-1].index
+
+    def to_json(self) -> dict[str, Any]:
+        return {"x": self.x.tolist(), "fit": self.fit.tolist(), "rng": self.rng,
+                "history": [asdict(g) for g in self.history]}
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> DEState:
+        """The state :meth:`to_json` wrote; KeyError, TypeError or ValueError if ``data``
+        is not one."""
+        history = tuple(Generation(**{**g, "best_x": tuple(g["best_x"])})
+                        for g in data["history"])
+        x, fit = np.asarray(data["x"], dtype=float), np.asarray(data["fit"], dtype=float)
+        if not history or x.ndim != 2 or fit.shape != (x.shape[0],):
+            raise ValueError("a DE state needs a history and an (N, d) population with N "
+                             "fitness values")
+        return cls(x, fit, dict(data["rng"]), history)
 
 
 def _check(lower: FloatArray, upper: FloatArray, *, f: float, cr: float, generations: int,
@@ -132,6 +173,16 @@ def _stats(index: int, x: FloatArray, fit: FloatArray, evaluations: int) -> Gene
     )
 
 
+def _report(generation: Generation, x: FloatArray, fit: FloatArray, *,
+            rng: np.random.Generator, history: list[Generation],
+            on_generation: Callable[[Generation], None] | None,
+            on_state: Callable[[DEState], None] | None) -> None:
+    if on_state is not None:
+        on_state(DEState(x.copy(), fit.copy(), dict(rng.bit_generator.state), tuple(history)))
+    if on_generation is not None:
+        on_generation(generation)
+
+
 def differential_evolution(
     objective: Objective,
     bounds: Sequence[tuple[float, float]],
@@ -142,6 +193,8 @@ def differential_evolution(
     population: int = POPULATION_PAPER,
     seed: int = 0,
     on_generation: Callable[[Generation], None] | None = None,
+    on_state: Callable[[DEState], None] | None = None,
+    resume: DEState | None = None,
 ) -> DEResult:
     """Maximise ``objective`` over ``bounds`` with Eq. 14–17 (module docstring).
 
@@ -150,9 +203,11 @@ def differential_evolution(
     units. ``f`` is the scaling factor F, ``cr`` the crossover probability CR,
     ``generations`` G (mutation–crossover–selection rounds after the initial population),
     ``population`` N. The same ``seed`` gives the same run. ``on_generation`` is called
-    with each generation's statistics (progress bars). Costs N·(G + 1) evaluations in
-    G + 1 objective calls. Raises ValueError on bad arguments or objective output,
-    before any call for the former.
+    with each generation's statistics (progress bars), ``on_state`` with the state after
+    it (checkpoints). ``resume`` continues the run that produced it (same arguments),
+    from the generation after its last. Costs N·(G + 1) evaluations in G + 1 objective
+    calls. Raises ValueError on bad arguments or objective output, before any call for
+    the former.
     """
     box = np.asarray(bounds, dtype=float)
     if box.ndim != 2 or box.shape[1] != 2:
@@ -162,12 +217,21 @@ def differential_evolution(
     rng = np.random.default_rng(seed)
     n, d = population, lower.size
     span = upper - lower
-    x = rng.random((n, d)) * span + lower  # Eq. 14
-    fit = _evaluate(objective, x)
-    history = [_stats(0, x, fit, n)]
-    if on_generation is not None:
-        on_generation(history[-1])
-    for g in range(1, generations + 1):
+    if resume is None:
+        x = rng.random((n, d)) * span + lower  # Eq. 14
+        fit = _evaluate(objective, x)
+        history = [_stats(0, x, fit, n)]
+        _report(history[-1], x, fit, rng=rng, history=history, on_generation=on_generation,
+                on_state=on_state)
+    else:
+        if resume.x.shape != (n, d) or resume.generation > generations:
+            raise ValueError(f"cannot resume a run of population {resume.x.shape[0]}, "
+                             f"dimension {resume.x.shape[1]} after generation "
+                             f"{resume.generation} as one of population {n}, dimension {d} "
+                             f"and {generations} generations")
+        x, fit, history = resume.x.copy(), resume.fit.copy(), list(resume.history)
+        rng.bit_generator.state = resume.rng
+    for g in range(history[-1].index + 1, generations + 1):
         p = _partners(rng, n)
         h = x[p[:, 0]] + f * (x[p[:, 1]] - x[p[:, 2]])  # Eq. 15
         outside = (h < lower) | (h > upper)
@@ -178,7 +242,7 @@ def differential_evolution(
         x = np.where(better[:, None], v, x)
         fit = np.where(better, trial_fit, fit)
         history.append(_stats(g, x, fit, n * (g + 1)))
-        if on_generation is not None:
-            on_generation(history[-1])
+        _report(history[-1], x, fit, rng=rng, history=history, on_generation=on_generation,
+                on_state=on_state)
     best = int(np.argmax(fit))
     return DEResult(x[best].copy(), float(fit[best]), tuple(history), x, fit)

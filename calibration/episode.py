@@ -19,7 +19,10 @@ no randomness besides ``seed``, which draws the rough ground (and changes nothin
 flat or slope ground), so a call is deterministic. ``controller`` "matsuoka" runs the
 baseline of :mod:`controllers.matsuoka` (§5.4) in place of GD-CPG, with the same
 frequency, amplitude and phase targets; it has no vestibular feedback (it ignores the
-attitude), so ``gains`` must be None.
+attitude), so ``gains`` must be None. For the robust tuning's scenarios
+(:mod:`calibration.scenarios`) ``payload`` [kg] adds a point mass at the trunk's centre
+of mass, and ``push`` = (t [s], Δv [m/s]) pushes every trunk to its left by Δv at t
+(as :mod:`calibration.push_rough` does).
 """
 
 from __future__ import annotations
@@ -136,7 +139,9 @@ def twin_of(robot: Robot, layout: RobotLayout, terrain: str = "flat", seed: int 
 def run_episodes(robot: Robot | DescribedRobot, gait: str, gains: FeedbackGains | None,  # noqa: PLR0917
                  batch: int, duration: float, seed: int = 0, terrain: str = "flat",
                  feedback: bool = True,
-                 controller: Literal["gdcpg", "matsuoka"] = "gdcpg") -> EpisodeResult:
+                 controller: Literal["gdcpg", "matsuoka"] = "gdcpg", *,
+                 payload: float = 0.0,
+                 push: tuple[float, float] | None = None) -> EpisodeResult:
     """Run ``batch`` closed-loop episodes of ``duration`` [s] (module docstring) of a
     shipped robot, or of a :class:`DescribedRobot`."""
     described = robot if isinstance(robot, DescribedRobot) else None
@@ -160,6 +165,9 @@ def run_episodes(robot: Robot | DescribedRobot, gait: str, gains: FeedbackGains 
     twin = (twin_of(kind, layout, terrain, seed) if described is None
             else twin_of(kind, layout, terrain, seed, body=described.body,
                          actuator=described.actuator))
+    if payload:
+        twin.model.body_mass[twin.model.body("trunk").id] += payload
+    push_tick = -1 if push is None else round(push[0] * rate)
     sims = TwinBatch(twin, batch)
     imu = described.imu if described is not None and described.imu is not None \
         else SHIPPED_IMU[kind]
@@ -171,6 +179,10 @@ def run_episodes(robot: Robot | DescribedRobot, gait: str, gains: FeedbackGains 
     pitch, roll, yaw = (np.empty((batch, ticks)) for _ in range(3))
     x, y = np.empty((batch, ticks)), np.empty((batch, ticks))
     for k in range(ticks):
+        if k == push_tick and push is not None:
+            heading = sims.attitude[:, 2]
+            left = np.stack([-np.sin(heading), np.cos(heading), np.zeros(batch)], axis=1)
+            sims.push(left * push[1])
         targets = loco.step(dt, command, loop.attitude_seen if feedback else None)
         loop.tick(targets.position, targets.velocity)
         att, where = sims.attitude, sims.position

@@ -3,14 +3,14 @@
 The robot needs none of them: ``gaitd run`` and the kinematic ``gaitd sim`` work on the
 base install (``pip install gaitd``). The physics twin (``gaitd sim --physics``, ``tune``,
 ``bench``) needs MuJoCo, extra ``sim``; figures (``plot``, ``bench``) need matplotlib,
-extra ``plot``.
+extra ``plot``; ``tune --executor ray`` needs Ray, extra ``cluster``.
 """
 
 from __future__ import annotations
 
 import importlib.util
 
-EXTRA_OF: dict[str, str] = {"mujoco": "sim", "matplotlib": "plot"}
+EXTRA_OF: dict[str, str] = {"mujoco": "sim", "matplotlib": "plot", "ray": "cluster"}
 VERB_NEEDS: dict[str, tuple[str, ...]] = {
     "plot": ("matplotlib",),
     "tune": ("mujoco", "matplotlib"),  # the twin's episodes, the fitness plot (Fig. 16)

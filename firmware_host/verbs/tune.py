@@ -9,12 +9,34 @@ import re
 import sys
 import time
 from pathlib import Path
+from types import TracebackType
 from typing import TextIO
 
 from calibration.de import GENERATIONS_PAPER, POPULATION_PAPER, Generation
 from calibration.episode import DescribedRobot
+from calibration.scenarios import (
+    Scenario,
+    ScenarioError,
+    check_episode,
+    load_scenarios,
+    shipped_scenarios_path,
+)
 from calibration.sensing import IMU_RATE_HZ, ImuTiming
-from calibration.tuning import BOUNDS, EPISODE_S, TuneResult, history_csv, plot_history, tune
+from calibration.tuning import (
+    BOUNDS,
+    EPISODE_S,
+    CheckpointError,
+    EpisodeSpec,
+    Executor,
+    ExecutorFactory,
+    FloatArray,
+    LocalExecutor,
+    TuneResult,
+    checkpoints,
+    history_csv,
+    plot_history,
+    tune,
+)
 from firmware_host.app import build_locomotion, gaits_of, layout_of
 from firmware_host.description.body import pd_joint
 from firmware_host.description.load import (
@@ -26,6 +48,7 @@ from firmware_host.description.load import (
 from firmware_host.description.model import RobotDescription
 from firmware_host.description.reader import ConfigError
 from firmware_host.description.suggest import did_you_mean
+from firmware_host.extras import MissingExtraError, require
 
 _BAR = 28
 
@@ -63,6 +86,25 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     parser.add_argument("--terrain", choices=("flat", "slope"), default="flat",
                         help="ground of the episodes: flat, or the slope device of §5.3 "
                              "(default flat)")
+    parser.add_argument("--scenarios", metavar="FILE",
+                        help="robust tuning: every individual runs every scenario of this "
+                             "TOML file (terrain, slope, push, seed, payload, weight) and "
+                             "scores their weighted mean, a fall in any a fall; 'robust' is "
+                             "the set shipped for the robot (replaces --terrain)")
+    parser.add_argument("--executor", choices=("local", "ray"), default="local",
+                        help="where the episodes run: this process (default), or Ray tasks "
+                             "on actors (pip install 'gaitd[cluster]')")
+    parser.add_argument("--address", metavar="ADDR",
+                        help="Ray cluster to use: auto, or ray://HOST:10001 (default: start a "
+                             "Ray on this machine, loopback only, no dashboard)")
+    parser.add_argument("--workers", type=int, metavar="W",
+                        help="Ray actors (default: one per CPU of the cluster)")
+    parser.add_argument("--checkpoint", type=Path, metavar="DIR",
+                        help="save the DE state after every generation in DIR (an existing "
+                             "directory without a checkpoint, unless --resume)")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue the tune checkpointed in --checkpoint DIR exactly "
+                             "where it stopped (same arguments; --generations may be larger)")
     parser.add_argument("--out", type=Path, metavar="FILE",
                         help="description to write (default ./ROBOT-GAIT-tuned.toml)")
     parser.set_defaults(func=run)
@@ -92,18 +134,31 @@ def with_feedback(text: str, gait: str, kp: float, kr: float, ky: float) -> str:
 class Progress:
     """A one-line progress bar on ``stream`` (a line per generation if not a terminal)."""
 
-    def __init__(self, label: str, generations: int, stream: TextIO) -> None:
+    def __init__(self, label: str, generations: int, stream: TextIO, *,
+                 episodes_per_generation: int) -> None:
         self._label, self._total, self._stream = label, generations, stream
+        self._per_generation = episodes_per_generation
+        self.executor: Executor | None = None  # for its worker count, once it has started
         self._start = time.perf_counter()
         self._tty = stream.isatty()
+        self._done = 0  # generations run by this process (a resumed run skips some)
+
+    def restart(self) -> None:
+        """Time from now on (the executor has started: a Ray start is not episodes)."""
+        self._start = time.perf_counter()
 
     def __call__(self, g: Generation) -> None:
+        self._done += 1
+        workers = self.executor.workers if self.executor is not None else 1
         done = g.index / self._total if self._total else 1.0
         elapsed = time.perf_counter() - self._start
-        eta = elapsed / g.index * (self._total - g.index) if g.index else math.nan
+        left = self._total - g.index
+        eta = elapsed / self._done * left if left else math.nan
+        rate = self._done * self._per_generation / elapsed if elapsed > 0 else math.nan
         bar = "#" * round(done * _BAR)
         line = (f"{self._label} [{bar:<{_BAR}}] {g.index}/{self._total}  best {g.best:.4f}  "
-                f"mean {g.mean:.4f}  fell {g.failed}  {elapsed:5.0f} s"
+                f"mean {g.mean:.4f}  fell {g.failed}  {rate:.1f} episodes/s on "
+                f"{workers} worker{'s' if workers != 1 else ''}  {elapsed:5.0f} s"
                 + (f"  eta {eta:4.0f} s" if math.isfinite(eta) else ""))
         if self._tty:
             end = "\n" if g.index == self._total else ""
@@ -111,6 +166,29 @@ class Progress:
         else:
             self._stream.write(line + "\n")
         self._stream.flush()
+
+
+class _Timed:
+    """``executor``, restarting ``progress``'s clock once it has started."""
+
+    def __init__(self, executor: Executor, progress: Progress) -> None:
+        self._executor, self._progress = executor, progress
+
+    @property
+    def workers(self) -> int:
+        return self._executor.workers
+
+    def evaluate(self, x: FloatArray) -> FloatArray:
+        return self._executor.evaluate(x)
+
+    def __enter__(self) -> Executor:
+        self._executor.__enter__()
+        self._progress.restart()
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, err: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self._executor.__exit__(kind, err, tb)
 
 
 def described_robot(d: RobotDescription) -> DescribedRobot:
@@ -139,7 +217,46 @@ def _check(args: argparse.Namespace, description: RobotDescription) -> str | Non
         return f"--population must be ≥ 4 (Eq. 15 draws three others), got {args.population}"
     if not (math.isfinite(args.episode) and args.episode > 0.0):
         return f"--episode must be a positive number of seconds, got {args.episode}"
-    return None
+    return _check_run(args)
+
+
+def _check_run(args: argparse.Namespace) -> str | None:
+    """The checkpoint and executor options' problem, None if they are fine."""
+    if args.resume and args.checkpoint is None:
+        return "--resume needs --checkpoint DIR (the directory of the tune to continue)"
+    if args.checkpoint is not None:
+        if not args.checkpoint.is_dir():
+            return f"--checkpoint {args.checkpoint} is not a directory"
+        has = bool(checkpoints(args.checkpoint))
+        if args.resume and not has:
+            return f"--resume: {args.checkpoint} holds no checkpoint (generation-*.json)"
+        if not args.resume and has:
+            return (f"--checkpoint {args.checkpoint} already holds a tune; pass --resume to "
+                    f"continue it, or choose an empty directory")
+    if args.executor != "ray" and (args.address is not None or args.workers is not None):
+        return "--address and --workers are for --executor ray"
+    return (f"--workers must be ≥ 1, got {args.workers}"
+            if args.workers is not None and args.workers < 1 else None)
+
+
+def _scenarios(args: argparse.Namespace, kind: str) -> tuple[Scenario, ...] | None:
+    """The scenarios --scenarios names (ScenarioError if unusable), None without it."""
+    if args.scenarios is None:
+        return None
+    path = shipped_scenarios_path(kind) if args.scenarios == "robust" else Path(args.scenarios)
+    scenarios = load_scenarios(path)
+    check_episode(scenarios, args.episode)
+    return scenarios
+
+
+def _executor(args: argparse.Namespace) -> ExecutorFactory:
+    """The executor --executor names (MissingExtraError without Ray installed)."""
+    if args.executor == "local":
+        return LocalExecutor
+    require("ray", needed_for="gaitd tune --executor ray")
+    from calibration.cluster import ray_executor  # noqa: PLC0415 (Ray is an extra)
+
+    return ray_executor(address=args.address, workers=args.workers)
 
 
 def write_outputs(result: TuneResult, out: Path, source_text: str | None = None
@@ -166,10 +283,14 @@ def write_outputs(result: TuneResult, out: Path, source_text: str | None = None
 
 
 def run(args: argparse.Namespace) -> int:
+    scenarios = None
     try:
         description = _description(args)
         problem = _check(args, description)
-    except ConfigError as err:
+        if problem is None:
+            scenarios = _scenarios(args, description.kind)
+            executor = _executor(args)
+    except (ConfigError, ScenarioError, MissingExtraError) as err:
         problem = str(err)
     if problem:
         print(f"gaitd tune: {problem}", file=sys.stderr)
@@ -179,11 +300,24 @@ def run(args: argparse.Namespace) -> int:
     if not out.parent.is_dir():
         print(f"gaitd tune: no directory {out.parent} for --out", file=sys.stderr)
         return 2
-    progress = Progress(f"tune {name}/{args.gait}", args.generations, sys.stderr)
+    count = len(scenarios) if scenarios is not None else 1
     robot = args.robot or described_robot(description)
-    result = tune(robot, args.gait, generations=args.generations,
-                  population=args.population, episode=args.episode, seed=args.seed,
-                  terrain=args.terrain, on_generation=progress)
+    progress = Progress(f"tune {name}/{args.gait}", args.generations, sys.stderr,
+                        episodes_per_generation=args.population * count)
+
+    def counted(spec: EpisodeSpec) -> Executor:
+        progress.executor = executor(spec)
+        return _Timed(progress.executor, progress)
+
+    try:
+        result = tune(robot, args.gait, generations=args.generations,
+                      population=args.population, episode=args.episode, seed=args.seed,
+                      terrain=args.terrain, scenarios=scenarios, executor=counted,
+                      checkpoint=args.checkpoint, resume=args.resume,
+                      on_generation=progress)
+    except CheckpointError as err:
+        print(f"gaitd tune: {err}", file=sys.stderr)
+        return 2
     try:
         files = write_outputs(result, out, description.text)
     except (ConfigError, OSError) as err:
