@@ -3,6 +3,9 @@ that never stopped; a checkpoint of another run, or none, is refused."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -10,6 +13,7 @@ import pytest
 
 from calibration.de import Generation
 from calibration.tuning import checkpoints, tune
+from firmware_host.cli import main
 
 RUN = {"generations": 4, "population": 5, "episode": 0.6, "seed": 3}
 
@@ -76,3 +80,68 @@ def test_resume_needs_a_checkpoint_and_a_fresh_run_an_empty_directory(tmp_path: 
     (tmp_path / "generation-0001.json").write_text("{not json")
     with pytest.raises(ValueError, match="is not a tune checkpoint"):
         tune("hexapod", "tripod", checkpoint=tmp_path, resume=True, **RUN)
+
+
+CLI = ["tune", "--robot", "hexapod", "--gait", "tripod", "--generations", "10",
+       "--population", "5", "--episode", "0.6", "--seed", "3"]
+
+
+def test_gaitd_tune_killed_mid_run_resumes_to_the_uninterrupted_result(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    whole.mkdir()
+    cut.mkdir()
+    assert main([*CLI, "--checkpoint", str(whole), "--out", str(whole / "t.toml")]) == 0
+    # The same tune in a process of its own, SIGKILLed once generation 1 is saved.
+    child = subprocess.Popen([sys.executable, "-m", "firmware_host.cli", *CLI,
+                              "--checkpoint", str(cut),
+                              "--out", str(cut / "t.toml")],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        while not (cut / "generation-0001.json").exists() and child.poll() is None \
+                and time.monotonic() < deadline:
+            time.sleep(0.01)
+        child.kill()
+    finally:
+        child.wait(timeout=30)
+    saved = len(checkpoints(cut))
+    assert 2 <= saved < 11 and not (cut / "t.toml").exists()  # it died mid-run
+    capsys.readouterr()
+    assert main([*CLI, "--checkpoint", str(cut), "--resume", "--out", str(cut / "t.toml")]) == 0
+    assert f" {saved}/10 " in capsys.readouterr().err  # it went on from the last saved one
+    assert (cut / "generation-0010.json").read_bytes() == \
+        (whole / "generation-0010.json").read_bytes()
+    assert (cut / "t.toml").read_text() == (whole / "t.toml").read_text()
+    assert (cut / "t.history.csv").read_text() == (whole / "t.history.csv").read_text()
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--resume"], "--resume needs --checkpoint DIR"),
+    (["--checkpoint", "{tmp}/nowhere"], "is not a directory"),
+    (["--checkpoint", "{tmp}", "--resume"], "holds no checkpoint"),
+    (["--workers", "2"], "--address and --workers are for --executor ray"),
+    (["--address", "auto"], "--address and --workers are for --executor ray"),
+    (["--executor", "ray", "--workers", "0"], "--workers must be ≥ 1"),
+])
+def test_gaitd_tune_refuses_bad_checkpoint_and_executor_options(
+        argv: list[str], message: str, tmp_path: Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    assert main([*CLI, "--out", str(tmp_path / "x.toml"), *argv]) == 2
+    assert message in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_gaitd_tune_refuses_to_overwrite_or_to_resume_another_run(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    first = [*CLI, "--generations", "0", "--checkpoint", str(tmp_path),
+             "--out", str(tmp_path / "x.toml")]
+    assert main(first) == 0
+    before = {p: p.read_bytes() for p in tmp_path.iterdir()}
+    capsys.readouterr()
+    assert main(first) == 2
+    assert "already holds a tune; pass --resume" in capsys.readouterr().err
+    assert main([*first, "--resume", "--seed", "4"]) == 2
+    assert "checkpoint of another tune: its seed differ(s)" in capsys.readouterr().err
+    assert {p: p.read_bytes() for p in tmp_path.iterdir()} == before
