@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from types import ModuleType, TracebackType
 from typing import Any
 
@@ -115,6 +116,16 @@ class RayExecutor:
     def pids(self) -> list[int]:
         """The actors' process ids (the failure test kills one)."""
         return [int(p) for p in self._ray.get([a.pid.remote() for a in self._actors])]
+
+    def round_trips(self, count: int) -> list[float]:
+        """Wall time [s] of ``count`` no-op tasks on one actor, one after the other: what
+        Ray adds to every task (benchmarks/bench_tuning.py)."""
+        times = []
+        for _ in range(count):
+            start = time.perf_counter()
+            self._ray.get(self._actors[0].pid.remote())
+            times.append(time.perf_counter() - start)
+        return times
 
     def evaluate(self, x: FloatArray) -> FloatArray:
         """(S, N) Eq. 18: every (scenario, chunk) unit on the actors, round-robin."""

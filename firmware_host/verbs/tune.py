@@ -66,8 +66,12 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
             "attitude factors; a fall scores -inf). Writes the description (--robot's, or "
             "--config FILE) with the best gains as [feedback.GAIT] to --out, the "
             "per-generation history beside it "
-            "(.history.csv) and its plot (.history.png, the paper's Fig. 16). Progress goes "
-            "to stderr. Exit 0 on success, 2 on bad arguments."
+            "(.history.csv) and its plot (.history.png, the paper's Fig. 16). With --scenarios "
+            "every individual runs every scenario of a file (robust tuning); --executor ray "
+            "runs the episodes on Ray; --checkpoint/--resume survive an interruption. The "
+            "same seed gives the same result on any executor. Progress (generations, "
+            "episodes/s, workers, best fitness) goes to stderr. Exit 0 on success, 2 on bad "
+            "arguments."
         ),
     )
     source = parser.add_mutually_exclusive_group(required=True)
