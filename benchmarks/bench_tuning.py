@@ -16,10 +16,11 @@ Ray with 1 and with 2 workers (episodes/s, median of the timed generations; Ray'
 not timed), whether the three agree bit for bit, Ray's overhead per task (a no-op actor
 call's round trip, median and p99 of 200), and a projection for a cluster of n × 8-core
 nodes from the measured cost of an episode on one Ray worker: a generation is
-S·⌈N/5⌉ tasks of 5 episodes, run in waves of 8n, each wave one task's time plus the
-overhead; a robust Table III tune (G = 70, N = 30, 10 s episodes) scales that by the
-episode length. The projection ignores network transfer (a task carries 5 × 3 gains) and
-assumes the nodes are as fast as this machine's cores.
+S·⌈N/K⌉ tasks of K episodes (K = ``calibration.cluster.CHUNK``), run in waves of 8n,
+each wave one task's time plus the overhead; a robust Table III tune (G = 70, N = 30,
+10 s episodes) scales that by the episode length. The projection ignores network
+transfer (a task carries K × 3 gains) and assumes the nodes are as fast as this
+machine's cores and that an episode's cost grows with its length.
 
 ``--quick`` runs G = 2, N = 6, 1 s episodes, and the executors on N = 6, two scenarios,
 0.5 s episodes (for the test that keeps this script working). ``--part`` runs one table.

@@ -5,11 +5,12 @@
 127.0.0.1 with the dashboard off. It starts ``workers`` actors (default one per CPU of
 the cluster), each holding the tune's :class:`~calibration.tuning.EpisodeSpec` and with
 MuJoCo and the controllers imported, so a task carries only gains. A generation is
-split into fixed work units — ``chunk`` consecutive individuals in one scenario, the
-same split whatever the number of workers — handed round-robin to the actors, and
-their results are put back by index. Each unit is :func:`calibration.tuning.scenario_fitness`
-of its rows, which does not depend on its batch-mates (MuJoCo's rows are independent),
-so the result equals the local executor's bit for bit.
+split into fixed work units — ``chunk`` (default :data:`CHUNK`) consecutive individuals
+in one scenario, the same split whatever the number of workers — handed round-robin to
+the actors, and their results are put back by index. Each unit is
+:func:`calibration.tuning.scenario_fitness` of its rows, which does not depend on its
+batch-mates (MuJoCo's rows are independent), so the result equals the local executor's
+bit for bit.
 
 A Ray started here listens on 127.0.0.1 only. Ray turns a requested node address of
 127.0.0.1 into the machine's outward one unless its multi-node mode is off
@@ -37,7 +38,12 @@ from calibration.tuning import EpisodeSpec, ExecutorFactory, scenario_fitness
 
 FloatArray = npt.NDArray[np.float64]
 
-CHUNK = 5  # individuals per task: a batch long enough to amortise a task's overhead
+# Individuals per task. An episode batch's cost is mostly per control tick, not per row
+# (the controller steps all rows in one numpy call): one 1 s quadruped episode costs
+# ~0.4 s alone, ~0.11 s a row in a batch of 5, ~0.07 s in 10, ~0.035 s in 30 (one
+# thread, loaded 2-core machine). 10 keeps a robust generation at 21 tasks for a cluster
+# and costs 1.6 x less per episode than 5.
+CHUNK = 10
 
 
 class EpisodeWorker:
@@ -47,7 +53,9 @@ class EpisodeWorker:
         self._spec = spec
 
     def run(self, scenario: int, x: FloatArray) -> FloatArray:
-        return scenario_fitness(self._spec, scenario, x)
+        # One MuJoCo thread: the actor holds one CPU, and W actors on W CPUs must not
+        # start W threads each (on 2 cores, 2 workers ran 1.6 x slower than 1 without this).
+        return scenario_fitness(self._spec, scenario, x, threads=1)
 
     def pid(self) -> int:
         return os.getpid()

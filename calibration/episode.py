@@ -22,7 +22,8 @@ frequency, amplitude and phase targets; it has no vestibular feedback (it ignore
 attitude), so ``gains`` must be None. For the robust tuning's scenarios
 (:mod:`calibration.scenarios`) ``payload`` [kg] adds a point mass at the trunk's centre
 of mass, and ``push`` = (t [s], Δv [m/s]) pushes every trunk to its left by Δv at t
-(as :mod:`calibration.push_rough` does).
+(as :mod:`calibration.push_rough` does); ``threads`` is MuJoCo's for the batch (default
+one per CPU; a Ray worker that has one CPU passes 1), which changes no result.
 """
 
 from __future__ import annotations
@@ -141,7 +142,8 @@ def run_episodes(robot: Robot | DescribedRobot, gait: str, gains: FeedbackGains 
                  feedback: bool = True,
                  controller: Literal["gdcpg", "matsuoka"] = "gdcpg", *,
                  payload: float = 0.0,
-                 push: tuple[float, float] | None = None) -> EpisodeResult:
+                 push: tuple[float, float] | None = None,
+                 threads: int | None = None) -> EpisodeResult:
     """Run ``batch`` closed-loop episodes of ``duration`` [s] (module docstring) of a
     shipped robot, or of a :class:`DescribedRobot`."""
     described = robot if isinstance(robot, DescribedRobot) else None
@@ -168,7 +170,7 @@ def run_episodes(robot: Robot | DescribedRobot, gait: str, gains: FeedbackGains 
     if payload:
         twin.model.body_mass[twin.model.body("trunk").id] += payload
     push_tick = -1 if push is None else round(push[0] * rate)
-    sims = TwinBatch(twin, batch)
+    sims = TwinBatch(twin, batch, threads)
     imu = described.imu if described is not None and described.imu is not None \
         else SHIPPED_IMU[kind]
     loop = SensedTwins(sims, imu, rate)

@@ -94,14 +94,17 @@ class EpisodeSpec:
     scenarios: tuple[Scenario, ...]
 
 
-def scenario_fitness(spec: EpisodeSpec, scenario: int, x: FloatArray) -> FloatArray:
+def scenario_fitness(spec: EpisodeSpec, scenario: int, x: FloatArray,
+                     threads: int | None = None) -> FloatArray:
     """Eq. 18 of each row (k_p, k_r, k_y) of ``x`` in ``spec.scenarios[scenario]``: one
-    batched episode run, a pure function of its arguments."""
+    batched episode run on ``threads`` (default one per CPU), a pure function of its
+    arguments but ``threads``, which changes nothing."""
     s = spec.scenarios[scenario]
     gains = FeedbackGains(x[:, 0].copy(), x[:, 1].copy(), x[:, 2].copy())
     result = run_episodes(spec.robot, spec.gait, gains, batch=x.shape[0],
                           duration=spec.episode, seed=s.episode_seed(spec.seed),
-                          terrain=s.terrain, payload=s.payload, push=s.push_of(spec.episode))
+                          terrain=s.terrain, payload=s.payload, push=s.push_of(spec.episode),
+                          threads=threads)
     return fitness(result)
 
 

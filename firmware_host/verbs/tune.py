@@ -12,6 +12,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import TextIO
 
+from calibration.cluster import CHUNK, ray_executor
 from calibration.de import GENERATIONS_PAPER, POPULATION_PAPER, Generation
 from calibration.episode import DescribedRobot
 from calibration.scenarios import (
@@ -103,6 +104,10 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
                              "Ray on this machine, loopback only, no dashboard)")
     parser.add_argument("--workers", type=int, metavar="W",
                         help="Ray actors (default: one per CPU of the cluster)")
+    parser.add_argument("--chunk", type=int, metavar="K",
+                        help=f"individuals per Ray task (default {CHUNK}): larger batches "
+                             "cost less per episode, smaller ones spread over more workers; "
+                             "the result is the same")
     parser.add_argument("--checkpoint", type=Path, metavar="DIR",
                         help="save the DE state after every generation in DIR (an existing "
                              "directory without a checkpoint, unless --resume)")
@@ -237,10 +242,11 @@ def _check_run(args: argparse.Namespace) -> str | None:
         if not args.resume and has:
             return (f"--checkpoint {args.checkpoint} already holds a tune; pass --resume to "
                     f"continue it, or choose an empty directory")
-    if args.executor != "ray" and (args.address is not None or args.workers is not None):
-        return "--address and --workers are for --executor ray"
-    return (f"--workers must be ≥ 1, got {args.workers}"
-            if args.workers is not None and args.workers < 1 else None)
+    if args.executor != "ray" and (args.address, args.workers, args.chunk) != (None,) * 3:
+        return "--address, --workers and --chunk are for --executor ray"
+    bad = [f"--{name} must be ≥ 1, got {value}" for name, value in
+           (("workers", args.workers), ("chunk", args.chunk)) if value is not None and value < 1]
+    return bad[0] if bad else None
 
 
 def _scenarios(args: argparse.Namespace, kind: str) -> tuple[Scenario, ...] | None:
@@ -254,13 +260,12 @@ def _scenarios(args: argparse.Namespace, kind: str) -> tuple[Scenario, ...] | No
 
 
 def _executor(args: argparse.Namespace) -> ExecutorFactory:
-    """The executor --executor names (MissingExtraError without Ray installed)."""
+    """The executor --executor names (MissingExtraError without Ray installed; the
+    executor imports it when it starts)."""
     if args.executor == "local":
         return LocalExecutor
     require("ray", needed_for="gaitd tune --executor ray")
-    from calibration.cluster import ray_executor  # noqa: PLC0415 (Ray is an extra)
-
-    return ray_executor(address=args.address, workers=args.workers)
+    return ray_executor(address=args.address, workers=args.workers, chunk=args.chunk or CHUNK)
 
 
 def write_outputs(result: TuneResult, out: Path, source_text: str | None = None

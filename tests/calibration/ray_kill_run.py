@@ -66,7 +66,7 @@ def main() -> int:
     report: dict[str, object] = {}
 
     def start(spec: EpisodeSpec) -> RayExecutor:
-        executors.append(RayExecutor(spec, workers=2))
+        executors.append(RayExecutor(spec, workers=2, chunk=5))  # a task for each
         return executors[-1]
 
     def kill(pid: int) -> None:

@@ -34,7 +34,7 @@ seed = 4
 push = 0.1
 payload = 0.3
 """
-# 7 individuals: work units of 5 and 2 per scenario (calibration.cluster.CHUNK).
+# 7 individuals in units of 3: 3 + 3 + 1 per scenario on Ray.
 TUNE = ["tune", "--robot", "hexapod", "--gait", "tripod", "--generations", "2",
         "--population", "7", "--episode", "0.5", "--seed", "11"]
 
@@ -48,8 +48,9 @@ def test_local_and_ray_on_one_and_two_workers_give_bit_identical_tunes(tmp_path:
     scenarios = tmp_path / "scenarios.toml"
     scenarios.write_text(SCENARIOS)
     runs = {}
-    for name, extra in (("local", []), ("ray-1", ["--executor", "ray", "--workers", "1"]),
-                        ("ray-2", ["--executor", "ray", "--workers", "2"])):
+    for name, extra in (("local", []),
+                        ("ray-1", ["--executor", "ray", "--workers", "1", "--chunk", "3"]),
+                        ("ray-2", ["--executor", "ray", "--workers", "2", "--chunk", "3"])):
         where = tmp_path / name
         where.mkdir()
         argv = [*TUNE, "--scenarios", str(scenarios), "--checkpoint", str(where),

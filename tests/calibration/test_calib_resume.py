@@ -120,9 +120,11 @@ def test_gaitd_tune_killed_mid_run_resumes_to_the_uninterrupted_result(
     (["--resume"], "--resume needs --checkpoint DIR"),
     (["--checkpoint", "{tmp}/nowhere"], "is not a directory"),
     (["--checkpoint", "{tmp}", "--resume"], "holds no checkpoint"),
-    (["--workers", "2"], "--address and --workers are for --executor ray"),
-    (["--address", "auto"], "--address and --workers are for --executor ray"),
-    (["--executor", "ray", "--workers", "0"], "--workers must be ≥ 1"),
+    (["--workers", "2"], "--address, --workers and --chunk are for --executor ray"),
+    (["--address", "auto"], "--address, --workers and --chunk are for --executor ray"),
+    (["--chunk", "3"], "--address, --workers and --chunk are for --executor ray"),
+    (["--executor", "ray", "--workers", "0"], "--workers must be ≥ 1, got 0"),
+    (["--executor", "ray", "--chunk", "0"], "--chunk must be ≥ 1, got 0"),
 ])
 def test_gaitd_tune_refuses_bad_checkpoint_and_executor_options(
         argv: list[str], message: str, tmp_path: Path,
