@@ -14,6 +14,7 @@ import pytest
 from calibration.de import Generation
 from calibration.tuning import checkpoints, tune
 from firmware_host.cli import main
+from firmware_host.extras import MissingExtraError
 
 RUN = {"generations": 4, "population": 5, "episode": 0.6, "seed": 3}
 
@@ -86,6 +87,7 @@ CLI = ["tune", "--robot", "hexapod", "--gait", "tripod", "--generations", "10",
        "--population", "5", "--episode", "0.6", "--seed", "3"]
 
 
+@pytest.mark.slow  # two 11-generation tunes and a process start: 10-15 s when loaded
 def test_gaitd_tune_killed_mid_run_resumes_to_the_uninterrupted_result(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     whole, cut = tmp_path / "whole", tmp_path / "cut"
@@ -147,3 +149,9 @@ def test_gaitd_tune_refuses_to_overwrite_or_to_resume_another_run(
     assert main([*first, "--resume", "--seed", "4"]) == 2
     assert "checkpoint of another tune: its seed differ(s)" in capsys.readouterr().err
     assert {p: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+def test_without_ray_the_error_names_the_cluster_extra() -> None:
+    message = str(MissingExtraError("ray", "gaitd tune --executor ray"))
+    assert message == ("gaitd tune --executor ray needs ray, which is not installed: "
+                       "pip install 'gaitd[cluster]'")
