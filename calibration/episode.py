@@ -54,7 +54,7 @@ CONTROL_RATE_HZ: dict[str, float] = {"hexapod": 50.0, "quadruped": 250.0}
 # together. A gait not listed keeps its preset's Table IV / V / VII gains.
 SHIPPED_FEEDBACK: dict[str, dict[str, FeedbackGains]] = {
     "hexapod": {},
-    "quadruped": {"walk-rg": FeedbackGains(0.62, 0.31, 2.0)},
+    "quadruped": {"walk-rg": FeedbackGains(1.9829, 4.7947, 0.4531)},
 }
 
 
