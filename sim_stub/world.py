@@ -126,7 +126,8 @@ class SimWorld:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._positions = np.zeros(n)
-        self._motor_pairs: list[tuple[SimMitMotors, list[tuple[SimJoint, SimMotor]]]] | None = None
+        # Per MIT bus, its motors and each joint with its motor (CAN IDs are fixed).
+        self._motor_pairs: list[tuple[SimMitMotors, list[tuple[SimJoint, SimMotor]]]] = []
         self.history: list[tuple[float, tuple[float, ...], BodyState]] = []
         self.stalls: list[tuple[float, float]] = []  # (monotonic s, length s), STALL_S or more
         try:
@@ -160,6 +161,11 @@ class SimWorld:
                 ]
                 motors = SimMitMotors(vbus, specs, dynamics=self.spec.plant == "kinematic")
                 self._mit[bus.name] = (vbus, motors, channel)
+        self._motor_pairs = [
+            (motors, [(j, motors.motor(j.device_id)) for j in bus.joints])
+            for bus in self.spec.buses if bus.type == "mit_can"
+            for motors in (self._mit[bus.name][1],)
+        ]
         if self._mit:
             self._server = SocketcandServer({name: ch for name, (_, _, ch) in self._mit.items()})
         if self.spec.imu_protocol is not None:
@@ -281,20 +287,10 @@ class SimWorld:
                 self._poses.publish(now, body, self._plant.fell)
             last = now
 
-    def _motor_joints(self) -> list[tuple[SimMitMotors, list[tuple[SimJoint, SimMotor]]]]:
-        """Per MIT bus, its motors and each joint with its motor (built once)."""
-        if self._motor_pairs is None:
-            self._motor_pairs = [
-                (motors, [(j, motors.motor(j.device_id)) for j in bus.joints])
-                for bus in self.spec.buses if bus.type == "mit_can"
-                for motors in (self._mit[bus.name][1],)
-            ]
-        return self._motor_pairs
-
     def _motor_drives(self) -> JointDrives:
         """The control law every MIT motor runs now, in joint units."""
         p, v, kp, kd, tau = ([0.0] * self._n for _ in range(5))
-        for motors, pairs in self._motor_joints():
+        for motors, pairs in self._motor_pairs:
             with motors.lock:
                 for j, m in pairs:
                     c, i = m.applied, j.index
@@ -305,7 +301,7 @@ class SimWorld:
     def _feel_joints(self, plant: DrivenPlant) -> None:
         """Hand each MIT motor its joint's angle and speed in ``plant`` (its encoder)."""
         q, qd = plant.joint_positions.tolist(), plant.joint_velocities.tolist()
-        for motors, pairs in self._motor_joints():
+        for motors, pairs in self._motor_pairs:
             with motors.lock:
                 for j, m in pairs:
                     m.position = j.sign * (q[j.index] - j.zero_offset)
