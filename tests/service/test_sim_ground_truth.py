@@ -37,8 +37,9 @@ SUMMARY = re.compile(r"distance (\d+\.\d\d) m  fell (yes|no)$")
 def _tolerant(robot: str, directory: Path) -> Path:
     """The shipped robot, riding out a simulator starved of CPU on a loaded machine."""
     text = shipped_description_path(robot).read_text()
-    lines = ["silent_ticks_to_estop = 1000" if line.startswith("silent_ticks_to_estop")
+    lines = ["silent_seconds_to_estop = 20" if line.startswith("silent_seconds_to_estop")
              else line for line in text.splitlines()]
+    assert lines != text.splitlines(), "the description has no silent_seconds_to_estop"
     path = directory / f"{robot}.toml"
     path.write_text("\n".join(lines) + "\n")
     return path
