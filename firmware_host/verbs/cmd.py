@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
-import time
+import threading
 from collections.abc import Mapping
 from typing import Any
 
@@ -167,16 +168,20 @@ def _hold(op: OperatorLink, robot: str, lease: float, timeout: float, as_json: b
     """Renew the walking lease (s) three times per lease until Ctrl-C, then send stop.
 
     If this process dies or loses the network instead, the renewals stop and the robot
-    stops and stands by itself when the lease runs out (issue 6, "Dead-man").
+    stops and stands by itself when the lease runs out (issue 6, "Dead-man"). Ctrl-C only
+    sets a flag: a KeyboardInterrupt raised inside a Zenoh query could leave the session
+    unable to send the stop.
     """
+    interrupted = threading.Event()
+    previous = signal.signal(signal.SIGINT, lambda _sig, _frame: interrupted.set())
     print(f"gaitd cmd: holding {robot}'s walking lease ({lease:g} s); Ctrl-C stops it",
           file=sys.stderr, flush=True)
     try:
-        while True:
-            time.sleep(lease / 3)
+        while not interrupted.wait(lease / 3):
             reply = op.command(robot, "renew", {}, min(timeout, lease / 3))
             if not reply.ok:
                 print(f"gaitd cmd: {robot} refused the renewal: {reply.error}", file=sys.stderr)
                 return EXIT_REFUSED
-    except KeyboardInterrupt:
-        return _send(op, robot, "stop", {}, timeout, as_json=as_json)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    return _send(op, robot, "stop", {}, timeout, as_json=as_json)
