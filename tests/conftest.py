@@ -1,14 +1,18 @@
-"""Suite-wide fixtures: every test must leave no thread, pty, socket or child behind."""
+"""Suite-wide fixtures: every test must leave no thread, pty, socket or child behind, and a
+test marked ``exclusive`` has the host to itself while the suite runs on several workers."""
 
 from __future__ import annotations
 
+import fcntl
 import os
 
 # As the gaitd command does (firmware_host/cli.py): one BLAS thread, set before numpy loads.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+import tempfile
 import threading
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -20,6 +24,52 @@ settings.register_profile("gaitd", deadline=None)
 settings.load_profile("gaitd")
 
 _LEAK_GRACE_S = 2.0
+
+
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
+    """``-n auto``: one worker per core and one more. A test here waits on real time (a
+    service walking at its rate, a device's reply) about a third of its run: on 2 cores,
+    `-m "not slow"` took 144 s with 2 workers and 118 s with 3, the whole suite 643 s and
+    528 s, against 240 s and 964 s in one process."""
+    return (os.cpu_count() or 1) + 1
+
+
+@contextmanager
+def _host_share(exclusive: bool) -> Iterator[None]:
+    """Under pytest-xdist, hold the host shared with the other workers' tests, or with
+    ``exclusive`` alone: a writer-preferring lock across the workers from two lock files.
+
+    An exclusive test closes the gate (new tests wait there), then waits for the running
+    tests to release the host. Without xdist the suite is one process and this is a no-op.
+    """
+    run = os.environ.get("PYTEST_XDIST_TESTRUNUID")
+    if run is None:
+        yield
+        return
+    base = Path(tempfile.gettempdir()) / f"gaitd-pytest-{run}"
+    with base.with_suffix(".gate").open("a") as gate, base.with_suffix(".host").open("a") as host:
+        if exclusive:
+            fcntl.flock(gate, fcntl.LOCK_EX)
+            fcntl.flock(host, fcntl.LOCK_EX)
+        else:
+            fcntl.flock(gate, fcntl.LOCK_SH)
+            fcntl.flock(host, fcntl.LOCK_SH)
+            fcntl.flock(gate, fcntl.LOCK_UN)
+        try:
+            yield
+        finally:
+            fcntl.flock(host, fcntl.LOCK_UN)
+            if exclusive:
+                fcntl.flock(gate, fcntl.LOCK_UN)
+
+
+@pytest.hookimpl(hookwrapper=True, tryfirst=True)
+def pytest_runtest_protocol(item: pytest.Item) -> Iterator[None]:
+    """Outermost around each test (its fixtures and pytest-timeout's clock inside): a test
+    that loads the host on purpose, or times itself against a load it sets, waits for the
+    host to itself instead of failing for the other workers' load."""
+    with _host_share(exclusive=item.get_closest_marker("exclusive") is not None):
+        yield
 
 
 def _tracked_fds() -> set[str]:

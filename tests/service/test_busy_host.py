@@ -83,6 +83,7 @@ def _threads(pid: int) -> list[int]:
 
 
 @pytest.mark.slow
+@pytest.mark.exclusive
 def test_a_device_the_host_starves_is_reported_as_host_too_busy() -> None:
     hogs: list[subprocess.Popen[bytes]] = []
 
@@ -110,6 +111,7 @@ def test_a_device_the_host_starves_is_reported_as_host_too_busy() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.exclusive
 @pytest.mark.usefixtures("two_hogs")
 def test_a_stopped_device_process_trips_in_time_on_a_loaded_host_and_is_blamed() -> None:
     run, marks = _fault_mid_walk(
@@ -126,6 +128,7 @@ def test_a_stopped_device_process_trips_in_time_on_a_loaded_host_and_is_blamed()
 
 
 @pytest.mark.slow
+@pytest.mark.exclusive
 @pytest.mark.usefixtures("two_hogs")
 def test_an_injected_silence_trips_in_time_on_a_loaded_host() -> None:
     run, marks = _fault_mid_walk(
@@ -175,6 +178,7 @@ def test_a_bus_that_answers_the_others_is_told_from_a_device_side_that_stopped(a
 
 
 @pytest.mark.slow
+@pytest.mark.exclusive
 @pytest.mark.usefixtures("two_hogs")
 def test_a_killed_device_process_trips_in_time_on_a_loaded_host() -> None:
     marks: dict[str, int] = {}

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.slow  # end-to-end: `gaitd sim` processes beside CPU hogs
+pytestmark = [pytest.mark.slow, pytest.mark.exclusive]  # `gaitd sim` processes beside CPU hogs
 
 BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_busy_host.py"
 

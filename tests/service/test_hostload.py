@@ -96,6 +96,7 @@ def _device_wait(pid: int, seconds: float = 0.6) -> float | None:
     return evidence.device_wait
 
 
+@pytest.mark.exclusive
 @pytest.mark.usefixtures("cpu0_hogs")
 def test_a_starved_device_process_waited_and_a_stopped_one_did_not() -> None:
     starved, starving, stopped = _busy_child(), _busy_child(), _busy_child()

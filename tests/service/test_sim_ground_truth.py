@@ -31,7 +31,7 @@ from firmware_host.runner import Travel, open_links, print_summary, run_service
 from firmware_host.service import RunSummary, Service, walk_when_standing
 from firmware_host.simulation import SimulatedRobot
 
-SUMMARY = re.compile(r"distance (\d+\.\d\d) m  fell (yes|no)$")
+SUMMARY = re.compile(r"distance (\d+\.\d\d) m  fell (yes|no)(  world stalled .*)?$")
 
 
 def _tolerant(robot: str, directory: Path) -> Path:
