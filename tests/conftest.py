@@ -27,11 +27,12 @@ _LEAK_GRACE_S = 2.0
 
 
 def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
-    """``-n auto``: one worker per core and one more. A test here waits on real time (a
-    service walking at its rate, a device's reply) about a third of its run: on 2 cores,
-    `-m "not slow"` took 144 s with 2 workers and 118 s with 3, the whole suite 643 s and
-    528 s, against 240 s and 964 s in one process."""
-    return (os.cpu_count() or 1) + 1
+    """``-n auto``: one worker per core. An end-to-end test's service and simulated world
+    take about 1.1 cores for the quadruped; on 2 cores, 3 workers put three of them side by
+    side and they starved (e-stops, "no reply within 2 s of init"), 2 workers passed. The
+    whole suite took 643 s with 2 workers against 964 s in one process, `-m "not slow"`
+    144 s against 240 s."""
+    return os.cpu_count() or 1
 
 
 @contextmanager

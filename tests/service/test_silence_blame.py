@@ -60,8 +60,8 @@ def _lost_at_estop(act: str) -> dict[str, bool]:
                     for f in service.hardware.lost_joints()
                 )
 
-        rig.run(4.0, script=script)
-    assert "acted" in marks, "the quadruped never walked"
+        service = rig.run(4.0, script=script)
+    assert "acted" in marks, f"the quadruped never walked: {service.summary}"
     return lost
 
 
