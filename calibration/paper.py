@@ -203,17 +203,39 @@ def same_cycle(groups: Sequence[frozenset[str]], text: str) -> bool:
     return any(all(groups[(i + s) % n] == wanted[i] for i in range(n)) for s in range(n))
 
 
+# A switch has settled when the thighs repeat within 5 % of their swing. The twin's thighs
+# never do for long, even in a steady gait: their largest repeat error is 7-8 % of the swing
+# in a steady trot (median 0.7 %), and the 5 % rule applied to a steady 24 s trot from t = 4 s
+# "settles" only after 13-18 s. So the twin's thighs are also measured against the new gait's
+# own steady state: its largest repeat error over the segment's last STEADY_S (its last third
+# if shorter), with a margin for that window being short.
+SETTLE_TOL = 0.05
+STEADY_S = 4.0  # [s]
+STEADY_MARGIN = 1.25
+
+
+def repeat_error(signal: FloatArray, times: FloatArray, period: float, *, start: float,
+                 end: float) -> FloatArray:
+    """max over columns |θ(τ + T) − θ(τ)| for τ ∈ [``start``, ``end`` − T] of ``signal``
+    (T, n): how far each sample misses the same point one ``period`` later [rad]."""
+    dt = float(times[1] - times[0])
+    shift = round(period / dt)
+    lo, hi = int(np.searchsorted(times, start)), int(np.searchsorted(times, end))
+    if hi - shift <= lo:
+        return np.empty(0)
+    out: FloatArray = np.abs(signal[lo + shift: hi] - signal[lo: hi - shift]).max(axis=1)
+    return out
+
+
 def periodic_from(signal: FloatArray, times: FloatArray, period: float, *, start: float,
                   end: float, tol: float) -> float:
     """First time t ≥ ``start`` from which ``signal`` (T, n) repeats after one ``period``
     within ``tol`` up to ``end`` [s]: max |θ(τ + T) − θ(τ)| < tol for τ ∈ [t, end − T].
     NaN if it never does."""
-    dt = float(times[1] - times[0])
-    shift = round(period / dt)
-    lo, hi = int(np.searchsorted(times, start)), int(np.searchsorted(times, end))
-    if hi - shift <= lo:
+    err = repeat_error(signal, times, period, start=start, end=end)
+    if err.size == 0:
         return float("nan")
-    err = np.abs(signal[lo + shift: hi] - signal[lo: hi - shift]).max(axis=1)
+    lo = int(np.searchsorted(times, start))
     bad = np.where(err >= tol)[0]
     if bad.size == 0:
         return float(times[lo])
@@ -305,6 +327,7 @@ class Switch:
     after: str
     target_settles: float  # [s] after the switch until the commanded thighs repeat
     twin_settles: float  # [s] until the measured thighs repeat
+    twin_steady: float  # [s] until they repeat as closely as the new gait's steady state
     pitch_excursion: float  # [rad] peak-to-peak pitch over ``window`` after the switch
     window: float  # [s]
 
@@ -321,13 +344,21 @@ def transition_run(seconds: float, feedback: bool) -> tuple[Run, list[Switch]]:
         at, end = i * seconds, (i + 1) * seconds
         period = period_of("quadruped", order[i])
         settle: list[float] = []
+        last = (run.times > end - period) & (run.times <= end)
         for signal in (run.thigh_target[0], run.thigh[0]):
-            last = (run.times > end - period) & (run.times <= end)
-            tol = 0.05 * float(np.ptp(signal[last], axis=0).max())
+            tol = SETTLE_TOL * float(np.ptp(signal[last], axis=0).max())
             settle.append(periodic_from(signal, run.times, period, start=at, end=end, tol=tol)
                           - at)
+        steady_err = repeat_error(run.thigh[0], run.times, period,
+                                  start=end - min(STEADY_S, seconds / 3), end=end)
+        steady = float("nan")
+        if steady_err.size:
+            steady_tol = max(SETTLE_TOL * float(np.ptp(run.thigh[0][last], axis=0).max()),
+                             STEADY_MARGIN * float(steady_err.max()))
+            steady = periodic_from(run.thigh[0], run.times, period, start=at, end=end,
+                                   tol=steady_tol) - at
         span = (run.times > at) & (run.times <= at + window)
-        switches.append(Switch(at, order[i - 1], order[i], settle[0], settle[1],
+        switches.append(Switch(at, order[i - 1], order[i], settle[0], settle[1], steady,
                                float(np.ptp(run.pitch[0, span])), window))
     return run, switches
 

@@ -108,8 +108,9 @@ def _transition(d: ExperimentDurations, out: Path, notes: list[str]) -> tuple[st
         for s in switches:
             down = not math.isnan(fell_at) and fell_at <= s.at + s.window
             gone = not math.isnan(fell_at) and fell_at <= s.at  # already lying down
-            measures = ["—", "—", "—"] if gone else [
-                _f(s.target_settles, 2), _f(s.twin_settles, 2), _f(s.pitch_excursion)]
+            measures = ["—", "—", "—", "—"] if gone else [
+                _f(s.target_settles, 2), _f(s.twin_settles, 2), _f(s.twin_steady, 2),
+                _f(s.pitch_excursion)]
             rows.append([f"{s.before} → {s.after}", label, *measures, "≈ 2",
                          paper_pitch[s.after],
                          f"**at {fell_at:.1f} s**" if down else "no"])
@@ -119,6 +120,7 @@ def _transition(d: ExperimentDurations, out: Path, notes: list[str]) -> tuple[st
                          f"the paper's robot completes all three gaits.")
     table = _table(["switch", "controller", "commanded thighs periodic after [s]",
                     "twin thighs periodic after [s]",
+                    "twin thighs as steady as the new gait after [s]",
                     f"pitch p-p in {next(iter(results.values()))[1][0].window:g} s [rad]",
                     "paper: settles [s]", "paper: pitch [rad]", "fell"], rows)
     return table, [figure]

@@ -15,6 +15,7 @@ from calibration.paper import (
     footfalls,
     format_footfalls,
     periodic_from,
+    repeat_error,
     same_cycle,
     simulate,
 )
@@ -32,6 +33,17 @@ def test_periodic_from_finds_where_a_signal_starts_repeating() -> None:
                          end=20.0, tol=1e-6) == pytest.approx(2.0)
     noisy = np.random.default_rng(0).normal(size=(times.size, 1))
     assert math.isnan(periodic_from(noisy, times, period, start=2.0, end=20.0, tol=0.1))
+
+
+def test_repeat_error_is_each_samples_miss_one_period_later_worst_leg() -> None:
+    times = np.arange(0.0, 10.0, 0.01)
+    legs = np.column_stack([np.sin(2 * math.pi * times), np.cos(2 * math.pi * times)])
+    legs[500, 1] += 0.2  # one leg glitches once, at t = 5 s
+    err = repeat_error(legs, times, 1.0, start=2.0, end=8.0)
+    assert err.size == 600 - 100  # τ from 2 s to 7 s: τ + T still before the end
+    worst = {round(2.0 + 0.01 * i, 2) for i in np.flatnonzero(err > 1e-9)}
+    assert worst == {4.0, 5.0} and err.max() == pytest.approx(0.2)  # 5 s seen from 4 s and 5 s
+    assert repeat_error(legs, times, 1.0, start=2.0, end=2.5).size == 0  # shorter than T
 
 
 def _run_with_support(lags: dict[str, float], period: float) -> Run:

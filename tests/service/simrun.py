@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -57,6 +58,15 @@ def tolerant_copy(robot: str, directory: Path, extra: str = "") -> Path:
     path = directory / f"{robot}.toml"
     path.write_text("\n".join(lines) + "\n" + extra)
     return path
+
+
+def pointed_at_sim(text: str, endpoints: dict[str, dict[str, str]]) -> str:
+    """A shipped hexapod description's text with each bus's and the IMU's port replaced by
+    a :class:`SimulatedRobot`'s ``endpoints``: ``gaitd run`` then drives the simulation."""
+    for bus in ("bus0", "bus1", "bus2"):
+        text = text.replace(f'port = "/dev/gaitd-{bus}"', f'port = "{endpoints[bus]["port"]}"')
+    text = text.replace('port = "/dev/gaitd-imu"', f'port = "{endpoints["imu"]["port"]}"')
+    return re.sub(r'echo = "auto"', 'echo = "off"', text)
 
 
 def run_sim(

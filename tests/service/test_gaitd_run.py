@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import re
 import signal
 import socket
 import subprocess
@@ -12,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from simrun import tolerant_copy
+from simrun import pointed_at_sim, tolerant_copy
 
 from firmware_host.description.load import load_description
 from firmware_host.recording.reader import RecordingError, read_recording
@@ -23,14 +22,6 @@ def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
-
-
-def _point_at(text: str, endpoints: dict[str, dict[str, str]]) -> str:
-    """The description text with each bus's and the IMU's port replaced by the sim's."""
-    for bus in ("bus0", "bus1", "bus2"):
-        text = text.replace(f'port = "/dev/gaitd-{bus}"', f'port = "{endpoints[bus]["port"]}"')
-    text = text.replace('port = "/dev/gaitd-imu"', f'port = "{endpoints["imu"]["port"]}"')
-    return re.sub(r'echo = "auto"', 'echo = "off"', text)
 
 
 def _torn_recording(path: Path) -> None:
@@ -72,7 +63,7 @@ def test_gaitd_run_stands_walks_records_and_walks_down_on_sigterm(tmp_path: Path
     with pytest.raises(RecordingError):
         read_recording(torn)
     with SimulatedRobot(load_description(config)) as robot:
-        config.write_text(_point_at(config.read_text(), robot.endpoints))
+        config.write_text(pointed_at_sim(config.read_text(), robot.endpoints))
         endpoint = f"tcp/127.0.0.1:{_free_port()}"
         proc = subprocess.Popen(
             [

@@ -1,5 +1,6 @@
 """``pip install .`` is the robot's install: the service and its tools, no MuJoCo, no
-matplotlib (issue 14, "A light install on the robot").
+matplotlib (issue 14, "A light install on the robot"); its ``gaitd run`` drives a
+simulated robot as it would the real one.
 
 A fresh virtual environment in a temporary folder gets a plain ``pip install`` of a copy
 of the repository's tracked files (pip's ordinary index and wheel settings, as on any
@@ -9,17 +10,22 @@ machine), once for the module. It costs ~40 s on a loaded 2-core machine: slow.
 from __future__ import annotations
 
 import shutil
+import signal
+import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
+from simrun import pointed_at_sim, tolerant_copy
 
-from firmware_host.description.load import shipped_description_path
+from firmware_host.description.load import load_description, shipped_description_path
+from firmware_host.simulation import SimulatedRobot
 
 pytestmark = pytest.mark.slow
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _tracked_copy(destination: Path) -> Path:
@@ -71,6 +77,46 @@ def test_the_service_and_its_tools_work_from_the_light_install(light: Path) -> N
     walked = _run(light, "gaitd", "sim", "--duration", "1", "--no-network")
     assert walked.returncode == 0, walked.stderr
     assert "final mode unloaded  faults: none" in walked.stdout + walked.stderr
+
+
+def test_gaitd_run_from_the_light_install_walks_a_robot_and_walks_it_down(
+    light: Path, tmp_path: Path
+) -> None:
+    """The robot's program, installed as on the robot, on a description whose ports are a
+    simulated hexapod's; the light install's `gaitd cmd` walks it, SIGTERM walks it down."""
+    config = tolerant_copy("hexapod", tmp_path)
+    with socket.socket() as free:
+        free.bind(("127.0.0.1", 0))
+        endpoint = f"tcp/127.0.0.1:{free.getsockname()[1]}"
+    with SimulatedRobot(load_description(config)) as robot:
+        config.write_text(pointed_at_sim(config.read_text(), robot.endpoints))
+        service = subprocess.Popen(
+            [str(light / "gaitd"), "run", "--config", str(config), "--no-record",
+             "--listen", endpoint],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=light.parent,
+        )
+        try:
+            assert service.stderr is not None
+            lines: list[str] = []
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline and not (lines and (
+                    "mode standup -> stand" in lines[-1] or not lines[-1])):
+                lines.append(service.stderr.readline())
+            assert "mode standup -> stand" in lines[-1], "".join(lines)
+            walk = _run(light, "gaitd", "cmd", "walk", "--connect", endpoint, "--timeout", "10",
+                        timeout=60)
+            assert walk.returncode == 0 and "mode walk" in walk.stdout, walk.stderr
+            time.sleep(1.0)
+            service.send_signal(signal.SIGTERM)
+            out, err = service.communicate(timeout=40)
+        finally:
+            if service.poll() is None:
+                service.kill()
+                service.communicate()
+    err = "".join(lines) + err
+    assert service.returncode == 0, err
+    assert "mode walk -> stopping" in err and "mode rest -> unloaded" in err
+    assert "final mode unloaded  faults: none" in out, out
 
 
 @pytest.mark.parametrize(("argv", "extras"), [
