@@ -23,6 +23,7 @@ from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
+from simrun import tolerant_copy
 
 from firmware_host.description.load import load_description, shipped_description_path
 from firmware_host.description.model import FaultPolicy
@@ -32,17 +33,6 @@ from firmware_host.service import RunSummary, Service, walk_when_standing
 from firmware_host.simulation import SimulatedRobot
 
 SUMMARY = re.compile(r"distance (\d+\.\d\d) m  fell (yes|no)(  world stalled .*)?$")
-
-
-def _tolerant(robot: str, directory: Path) -> Path:
-    """The shipped robot, riding out a simulator starved of CPU on a loaded machine."""
-    text = shipped_description_path(robot).read_text()
-    lines = ["silent_seconds_to_estop = 20" if line.startswith("silent_seconds_to_estop")
-             else line for line in text.splitlines()]
-    assert lines != text.splitlines(), "the description has no silent_seconds_to_estop"
-    path = directory / f"{robot}.toml"
-    path.write_text("\n".join(lines) + "\n")
-    return path
 
 
 def _tf(path: Path) -> list[dict[str, dict[str, float]]]:
@@ -62,7 +52,7 @@ def test_gaitd_sim_records_where_the_body_walked(tmp_path: Path) -> None:
     record = tmp_path / "walk.mcap"
     done = subprocess.run(
         [sys.executable, "-m", "firmware_host.cli", "sim", "--config",
-         str(_tolerant("hexapod", tmp_path)), "--duration", "7", "--no-network",
+         str(tolerant_copy("hexapod", tmp_path)), "--duration", "7", "--no-network",
          "--record", str(record)],
         capture_output=True, text=True, timeout=120, check=False,
     )
@@ -157,7 +147,7 @@ def test_the_physics_hexapod_lowered_to_rest_has_not_fallen(tmp_path: Path) -> N
     record = tmp_path / "rest.mcap"
     done = subprocess.run(
         [sys.executable, "-m", "firmware_host.cli", "sim", "--physics", "--config",
-         str(_tolerant("hexapod", tmp_path)), "--duration", "3", "--no-network",
+         str(tolerant_copy("hexapod", tmp_path)), "--duration", "3", "--no-network",
          "--record", str(record)],
         capture_output=True, text=True, timeout=120, check=False,
     )
