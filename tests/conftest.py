@@ -27,12 +27,16 @@ _LEAK_GRACE_S = 2.0
 
 
 def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
-    """``-n auto``: one worker per core. An end-to-end test's service and simulated world
-    take about 1.1 cores for the quadruped; on 2 cores, 3 workers put three of them side by
-    side and they starved (e-stops, "no reply within 2 s of init"), 2 workers passed. The
-    whole suite took 643 s with 2 workers against 964 s in one process, `-m "not slow"`
-    144 s against 240 s."""
-    return os.cpu_count() or 1
+    """``-n auto``: one worker per core, and one more for the inner loop (``-m "not slow"``).
+
+    An end-to-end test's service and simulated world take about 1.1 cores for the
+    quadruped: on 2 cores, three of them side by side starved (e-stops before the walk,
+    "no reply within 2 s of init") where two passed. The quick tests wait on real time
+    about a third of their run, so a third worker fills that. Measured on 2 cores: the whole
+    suite 964 s in one process, 643 s on 2 workers; `-m "not slow"` 240 s, 144 s on 2
+    workers, 118 s on 3."""
+    cores = os.cpu_count() or 1
+    return cores + 1 if "not slow" in (config.option.markexpr or "") else cores
 
 
 @contextmanager
