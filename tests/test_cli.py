@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
+
+from cliprobe import modules_after
 
 from firmware_host import __version__
 from firmware_host.cli import build_parser
@@ -37,53 +38,31 @@ def test_no_verb_prints_help_and_fails() -> None:
     assert "VERB" in result.stdout
 
 
-def _modules_after(argv: list[str], blocked: tuple[str, ...] = ()) -> tuple[int, str, list[str]]:
-    """Run ``gaitd ARGV`` in a fresh interpreter with ``blocked`` packages made
-    unimportable (as if not installed); its exit code, stderr, and which of MuJoCo and
-    matplotlib it imported."""
-    code = (
-        "import sys\n"
-        f"for name in {blocked!r}: sys.modules[name] = None\n"
-        "from firmware_host.cli import main\n"
-        "try:\n"
-        f"    rc = main({argv!r})\n"
-        "except SystemExit as done:\n"
-        "    rc = done.code\n"
-        "import json\n"
-        "print(rc, json.dumps([m for m in ('mujoco', 'matplotlib') if sys.modules.get(m)]))\n"
-    )
-    result = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=True
-    )
-    rc, imported = result.stdout.strip().splitlines()[-1].split(" ", 1)
-    return int(rc), result.stderr, json.loads(imported)
-
-
 def test_a_verb_imports_only_what_it_runs_on() -> None:
     for argv in (["cmd", "--help"], ["sim", "--help"], ["run", "--help"], ["watch", "--help"]):
-        rc, _, imported = _modules_after(argv)
+        rc, _, imported = modules_after(argv)
         assert rc == 0 and imported == [], (argv, imported)
 
 
 def test_a_missing_extra_is_named_with_its_install_command() -> None:
-    rc, err, _ = _modules_after(["bench", "paper", "--help"], blocked=("mujoco",))
+    rc, err, _ = modules_after(["bench", "paper", "--help"], blocked=("mujoco",))
     assert rc == 2
     assert "needs mujoco, which is not installed: pip install 'gaitd[sim]'" in err
     assert "Traceback" not in err
-    rc, err, _ = _modules_after(["plot", "--help"], blocked=("matplotlib",))
+    rc, err, _ = modules_after(["plot", "--help"], blocked=("matplotlib",))
     assert rc == 2 and "pip install 'gaitd[plot]'" in err and "Traceback" not in err
-    rc, err, _ = _modules_after(["tune", "--help"], blocked=("mujoco", "matplotlib"))
+    rc, err, _ = modules_after(["tune", "--help"], blocked=("mujoco", "matplotlib"))
     assert rc == 2 and "Traceback" not in err
     assert err.strip() == (
         "gaitd: gaitd tune needs mujoco and matplotlib, which are not installed: "
         "pip install 'gaitd[sim,plot]'")
-    rc, err, _ = _modules_after(["bench", "push", "--help"], blocked=("matplotlib",))
+    rc, err, _ = modules_after(["bench", "push", "--help"], blocked=("matplotlib",))
     assert rc == 2 and err.strip().endswith("needs matplotlib, which is not installed: "
                                             "pip install 'gaitd[plot]'")
 
 
 def test_sim_without_the_twin_runs_kinematic_and_refuses_physics_clearly() -> None:
-    rc, err, _ = _modules_after(
+    rc, err, _ = modules_after(
         ["sim", "--physics", "--duration", "1", "--no-network"], blocked=("mujoco",)
     )
     assert rc == 2

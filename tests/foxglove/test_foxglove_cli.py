@@ -3,11 +3,10 @@ before anything is served (issue 14)."""
 
 from __future__ import annotations
 
-import json
 import socket
-import subprocess
-import sys
 from pathlib import Path
+
+from cliprobe import modules_after
 
 from firmware_host.description.load import shipped_description_path
 
@@ -19,23 +18,10 @@ def free_port() -> int:
 
 
 def run(argv: list[str], blocked: tuple[str, ...] = ()) -> tuple[int, str, bool]:
-    """``gaitd ARGV`` in a fresh interpreter with ``blocked`` packages unimportable; its
-    exit code, stderr and whether it imported foxglove-sdk."""
-    code = (
-        "import sys\n"
-        f"for name in {blocked!r}: sys.modules[name] = None\n"
-        "from firmware_host.cli import main\n"
-        "try:\n"
-        f"    rc = main({argv!r})\n"
-        "except SystemExit as done:\n"
-        "    rc = done.code\n"
-        "import json\n"
-        "print(rc, json.dumps(sys.modules.get('foxglove') is not None))\n"
-    )
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                            check=True, timeout=60)
-    rc, imported = result.stdout.strip().splitlines()[-1].split(" ", 1)
-    return int(rc), result.stderr, json.loads(imported)
+    """``gaitd ARGV`` in a fresh interpreter; its exit code, stderr and whether it imported
+    foxglove-sdk."""
+    rc, err, imported = modules_after(argv, blocked, watched=("foxglove",))
+    return rc, err, bool(imported)
 
 
 def nobody() -> list[str]:
