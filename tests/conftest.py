@@ -4,6 +4,7 @@ test marked ``exclusive`` has the host to itself while the suite runs on several
 from __future__ import annotations
 
 import fcntl
+import itertools
 import os
 
 # As the gaitd command does (firmware_host/cli.py): one BLAS thread, set before numpy loads.
@@ -15,8 +16,11 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+import can
 import pytest
 from hypothesis import settings
+
+from sim_stub.socketcand import SocketcandServer
 
 # No per-example deadline: it is a timing assert, and on a shared 2-core machine any example
 # can be descheduled for longer than hypothesis' default 200 ms.
@@ -142,3 +146,19 @@ def no_leaks(request: pytest.FixtureRequest) -> Iterator[None]:
         leaks.append(f"threads {sorted(t.name for t in new_threads)}")
     if leaks:
         pytest.fail("test left behind: " + "; ".join(leaks), pytrace=False)
+
+
+_channels = itertools.count()
+
+
+@pytest.fixture
+def socketcand_leg0() -> Iterator[tuple[SocketcandServer, can.BusABC]]:
+    """A socketcand server on 127.0.0.1 offering ``leg0``, and the device-side ``virtual``
+    bus behind it."""
+    channel = f"socketcand-leg0-{next(_channels)}"
+    device = can.Bus(interface="virtual", channel=channel)
+    server = SocketcandServer({"leg0": channel})
+    server.start()
+    yield server, device
+    server.close()
+    device.shutdown()

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import itertools
 import json
 import socket
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import can
@@ -23,28 +21,17 @@ from sim_stub.mit_motor import SimMitMotors, SimMotorSpec
 from sim_stub.socketcand import SocketcandServer
 
 HERE = Path(__file__).resolve().parent
-_serial = itertools.count()
 SPECS = [SimMotorSpec(1), SimMotorSpec(2, position=-0.5), SimMotorSpec(3, position=1.0)]
-
-
-@pytest.fixture
-def served() -> Iterator[tuple[SocketcandServer, can.BusABC]]:
-    """A server offering ``leg0`` and the device-side virtual bus behind it."""
-    channel = f"mitcan-socketcand-{next(_serial)}"
-    device = can.Bus(interface="virtual", channel=channel)
-    server = SocketcandServer({"leg0": channel})
-    server.start()
-    yield server, device
-    server.close()
-    device.shutdown()
 
 
 def _client(server: SocketcandServer, channel: str = "leg0") -> can.BusABC:
     return can.Bus(interface="socketcand", host="127.0.0.1", port=server.port, channel=channel)
 
 
-def test_frames_cross_in_both_directions(served: tuple[SocketcandServer, can.BusABC]) -> None:
-    server, device = served
+def test_frames_cross_in_both_directions(
+    socketcand_leg0: tuple[SocketcandServer, can.BusABC],
+) -> None:
+    server, device = socketcand_leg0
     client = _client(server)
     try:
         client.send(
@@ -72,17 +59,17 @@ def test_frames_cross_in_both_directions(served: tuple[SocketcandServer, can.Bus
 
 
 def test_unknown_bus_fails_the_handshake_with_its_name(
-    served: tuple[SocketcandServer, can.BusABC],
+    socketcand_leg0: tuple[SocketcandServer, can.BusABC],
 ) -> None:
-    server, _ = served
+    server, _ = socketcand_leg0
     with pytest.raises(can.CanError, match="unknown bus can7, this server has leg0"):
         _client(server, "can7")
 
 
 def test_malformed_sends_are_dropped_and_counted(
-    served: tuple[SocketcandServer, can.BusABC],
+    socketcand_leg0: tuple[SocketcandServer, can.BusABC],
 ) -> None:
-    server, device = served
+    server, device = socketcand_leg0
     with socket.create_connection(("127.0.0.1", server.port), timeout=5.0) as raw:
         assert raw.recv(64) == b"< hi >"
         raw.sendall(b"< open leg0 >")
@@ -96,8 +83,10 @@ def test_malformed_sends_are_dropped_and_counted(
         assert server.bad_messages == 5
 
 
-def test_driver_over_socketcand_in_process(served: tuple[SocketcandServer, can.BusABC]) -> None:
-    server, device = served
+def test_driver_over_socketcand_in_process(
+    socketcand_leg0: tuple[SocketcandServer, can.BusABC],
+) -> None:
+    server, device = socketcand_leg0
     client = _client(server)
     try:
         with SimMitMotors(device, SPECS) as sim:
@@ -121,9 +110,9 @@ def test_driver_over_socketcand_in_process(served: tuple[SocketcandServer, can.B
 
 
 def test_a_second_process_drives_the_simulated_leg(
-    served: tuple[SocketcandServer, can.BusABC],
+    socketcand_leg0: tuple[SocketcandServer, can.BusABC],
 ) -> None:
-    server, device = served
+    server, device = socketcand_leg0
     with SimMitMotors(device, SPECS) as sim:
         sim.start()
         result = subprocess.run(

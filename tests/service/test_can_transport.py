@@ -4,26 +4,12 @@ from __future__ import annotations
 
 import statistics
 import time
-from collections.abc import Iterator
 
 import can
-import pytest
 
 from firmware_host.buses import open_can
 from firmware_host.description.model import BusDescription
 from sim_stub.socketcand import SocketcandServer
-
-DEVICE_CHANNEL = "can-transport-leg0"
-
-
-@pytest.fixture
-def served() -> Iterator[tuple[SocketcandServer, can.BusABC]]:
-    device = can.Bus(interface="virtual", channel=DEVICE_CHANNEL)
-    server = SocketcandServer({"leg0": DEVICE_CHANNEL})
-    server.start()
-    yield server, device
-    server.close()
-    device.shutdown()
 
 
 def _spread_of_one_tick(server: SocketcandServer, device: can.BusABC) -> float:
@@ -46,10 +32,10 @@ def _spread_of_one_tick(server: SocketcandServer, device: can.BusABC) -> float:
 
 
 def test_a_ticks_frames_are_not_held_back_for_acknowledgements(
-    served: tuple[SocketcandServer, can.BusABC],
+    socketcand_leg0: tuple[SocketcandServer, can.BusABC],
 ) -> None:
     # With Nagle's algorithm the second frame waits for the first one's ACK, which the
     # server's kernel delays by 40 ms or more once the handshake has made the link
     # interactive; written at once, the three frames arrive together.
-    spreads = [_spread_of_one_tick(*served) for _ in range(5)]
+    spreads = [_spread_of_one_tick(*socketcand_leg0) for _ in range(5)]
     assert statistics.median(spreads) < 0.020, [round(s * 1000, 1) for s in spreads]
