@@ -129,20 +129,30 @@ def test_a_stall_that_inflates_the_estimate_cannot_stop_the_reads(make_sim: Make
     bus = LX224Bus(
         sim.port, joints(list(range(1, 7))), echo=False, tick_period=0.04, reply_timeout=TIMEOUT_S
     )
+    deadline = time.monotonic()
+
+    def tick(k: int) -> None:
+        nonlocal deadline
+        bus.collect(time.monotonic())
+        bus.write(0.2 * np.sin(0.2 * k + np.arange(6)), time.monotonic())
+        deadline += 0.04
+        serve_until([bus], deadline)
+
     try:
         for servo_id in range(1, 7):
             sim.inject(DelayReplies(servo_id, 0.03))
-        deadline = time.monotonic()
-        for k in range(40):
-            if k == 10:
-                sim.clear_faults()
-                stalled = bus.turnaround
-                replies = bus.stats.replies
-            bus.collect(time.monotonic())
-            bus.write(0.2 * np.sin(0.2 * k + np.arange(6)), time.monotonic())
-            deadline += 0.04
-            serve_until([bus], deadline)
-        assert stalled >= 0.02, stalled
+        # The estimate grows by at most GROWTH per in-time reply, about one a tick: five
+        # or six ticks on a quiet host, more where a starved host misses some replies.
+        k = 0
+        while bus.turnaround < 0.02 and k < 100:
+            tick(k)
+            k += 1
+        stalled = bus.turnaround
+        assert stalled >= 0.02, (stalled, k, bus.stats)
+        sim.clear_faults()
+        replies = bus.stats.replies
+        for later in range(k, k + 30):
+            tick(later)
         assert bus.stats.replies >= replies + 30, bus.stats
         assert bus.turnaround < stalled / 2, (bus.turnaround, stalled)
         assert all(h.responding for h in bus.health), bus.health
