@@ -141,9 +141,15 @@ class SimMotor:
         steps = math.ceil(dt / _SUBSTEP)
         h = dt / steps
         inertia, damping = self.spec.inertia, self.spec.damping
+        # torque() inlined: this loop runs for every motor at 2 kHz in a kinematic world
+        c, t_max = self.applied, self.limits.t_max
+        p, v = self.position, self.velocity
         for _ in range(steps):
-            self.velocity += h * (self.torque() - damping * self.velocity) / inertia
-            self.position += h * self.velocity
+            tau = c.kp * (c.position - p) + c.kd * (c.velocity - v) + c.torque
+            tau = min(max(tau, -t_max), t_max)
+            v += h * (tau - damping * v) / inertia
+            p += h * v
+        self.position, self.velocity = p, v
 
     def check_watchdog(self, now: float) -> None:
         timeout = self.spec.can_timeout
@@ -218,6 +224,12 @@ class SimMitMotors:
             raise ValueError(
                 f"no sim motor with CAN ID {can_id}; have {sorted(self._motors)}"
             ) from None
+
+    @property
+    def next_due(self) -> float:
+        """When the next delayed reply is due [s, the serving clock]; inf if none."""
+        with self.lock:
+            return self._pending[0][0] if self._pending else math.inf
 
     # --- running ---------------------------------------------------------------------
 

@@ -1,8 +1,8 @@
 """The simulated robot: every device of a description behind its real transport, and a plant.
 
-:class:`SimWorld` builds, from a :class:`WorldSpec`, LX-224HV buses on ptys, MIT motors on
-in-process ``virtual`` CAN channels served to other processes by a socketcand server on
-127.0.0.1, and an IMU on a pty; a plant thread moves the body and feeds its attitude to
+:class:`SimWorld` builds, from a :class:`WorldSpec`, LX-224HV buses on ptys, MIT motors
+served to other processes by a socketcand server on 127.0.0.1 (the motors run in the
+server's one thread), and an IMU on a pty; a plant thread moves the body and feeds its attitude to
 the IMU. With ``plant`` "kinematic" (:class:`~sim_stub.plant.KinematicPlant`) it reads
 where the devices hold the joints. With "mujoco" (the physics twin,
 :class:`~sim_stub.twin.plant.TwinPlant`) servos' own motions become the twin's targets and
@@ -32,7 +32,6 @@ from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
 from typing import Any, Literal, cast
 
-import can
 import numpy as np
 import numpy.typing as npt
 
@@ -55,7 +54,6 @@ from sim_stub.socketcand import HOST, SocketcandServer
 from sim_stub.terrain import terrain_named
 
 FloatArray = npt.NDArray[np.float64]
-_channel_numbers = itertools.count()
 
 STALL_S = 0.02
 """A plant step this long after the last one is a stall: the host starved the world, and
@@ -112,7 +110,7 @@ class SimWorld:
         n = spec.n_joints or sum(len(b.joints) for b in spec.buses)
         self._n = n
         self._lx: dict[str, SimServoBus] = {}
-        self._mit: dict[str, tuple[can.BusABC, SimMitMotors, str]] = {}
+        self._mit: dict[str, SimMitMotors] = {}
         self._server: SocketcandServer | None = None
         self._imu: SimImu | None = None
         self._plant = _plant(spec, n)
@@ -137,6 +135,9 @@ class SimWorld:
             raise
 
     def _open_devices(self) -> None:
+        mit_buses = [bus.name for bus in self.spec.buses if bus.type == "mit_can"]
+        if mit_buses:
+            self._server = SocketcandServer(mit_buses)
         for bus in self.spec.buses:
             if bus.type == "lx224":
                 units = [j.center_units + j.sign * j.initial / UNIT_RAD for j in bus.joints]
@@ -146,8 +147,7 @@ class SimWorld:
                     positions=[round(u) for u in units],
                 )
             else:
-                channel = f"gaitd-sim-{bus.name}-{next(_channel_numbers)}-{id(self)}"
-                vbus = can.Bus(interface="virtual", channel=channel)
+                assert self._server is not None
                 specs = [
                     SimMotorSpec(
                         can_id=j.device_id,
@@ -159,15 +159,15 @@ class SimWorld:
                     )
                     for j in bus.joints
                 ]
-                motors = SimMitMotors(vbus, specs, dynamics=self.spec.plant == "kinematic")
-                self._mit[bus.name] = (vbus, motors, channel)
+                motors = SimMitMotors(self._server.bus(bus.name), specs,
+                                      dynamics=self.spec.plant == "kinematic")
+                self._server.serve_motors(bus.name, motors)
+                self._mit[bus.name] = motors
         self._motor_pairs = [
-            (motors, [(j, motors.motor(j.device_id)) for j in bus.joints])
+            (self._mit[bus.name], [(j, self._mit[bus.name].motor(j.device_id))
+                                   for j in bus.joints])
             for bus in self.spec.buses if bus.type == "mit_can"
-            for motors in (self._mit[bus.name][1],)
         ]
-        if self._mit:
-            self._server = SocketcandServer({name: ch for name, (_, _, ch) in self._mit.items()})
         if self.spec.imu_protocol is not None:
             self._imu = SimImu(
                 self.spec.imu_protocol,
@@ -184,8 +184,6 @@ class SimWorld:
     def start(self) -> None:
         for sim in self._lx.values():
             sim.start()
-        for _, motors, _ in self._mit.values():
-            motors.start()
         if self._server is not None:
             self._server.start()
         if self._imu is not None:
@@ -202,9 +200,6 @@ class SimWorld:
             self._imu.close()
         if self._server is not None:
             self._server.close()
-        for vbus, motors, _ in self._mit.values():
-            motors.close()
-            vbus.shutdown()
         for sim in self._lx.values():
             sim.close()
         if self._poses is not None:
@@ -237,7 +232,7 @@ class SimWorld:
                     units = sim.servo(j.device_id).position_units
                     q[j.index] = j.sign * (units - j.center_units) * UNIT_RAD
             else:
-                _, motors, _ = self._mit[bus.name]
+                motors = self._mit[bus.name]
                 for j in bus.joints:
                     q[j.index] = j.zero_offset + j.sign * motors.motor(j.device_id).position
         return q
@@ -251,7 +246,7 @@ class SimWorld:
                 if bus.type == "lx224":
                     out[j.index] = not self._lx[bus.name].servo(j.device_id).loaded
                 else:
-                    m = self._mit[bus.name][1].motor(j.device_id)
+                    m = self._mit[bus.name].motor(j.device_id)
                     out[j.index] = not m.in_motor_mode or (m.command.kp == 0 and m.command.kd == 0)
         return out
 
@@ -340,7 +335,7 @@ class SimWorld:
         elif bus in self._lx:
             self._lx[bus].inject(getattr(lx224_faults, fault)(**kwargs))
         elif bus in self._mit:
-            self._mit[bus][1].inject(**kwargs)
+            self._mit[bus].inject(**kwargs)
         else:
             raise ValueError(f"unknown bus {bus!r}; have {', '.join([*self._lx, *self._mit])}")
 

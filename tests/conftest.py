@@ -4,7 +4,6 @@ test marked ``exclusive`` has the host to itself while the suite runs on several
 from __future__ import annotations
 
 import fcntl
-import itertools
 import os
 
 # As the gaitd command does (firmware_host/cli.py): one BLAS thread, set before numpy loads.
@@ -148,17 +147,12 @@ def no_leaks(request: pytest.FixtureRequest) -> Iterator[None]:
         pytest.fail("test left behind: " + "; ".join(leaks), pytrace=False)
 
 
-_channels = itertools.count()
 
 
 @pytest.fixture
 def socketcand_leg0() -> Iterator[tuple[SocketcandServer, can.BusABC]]:
-    """A socketcand server on 127.0.0.1 offering ``leg0``, and the device-side ``virtual``
-    bus behind it."""
-    channel = f"socketcand-leg0-{next(_channels)}"
-    device = can.Bus(interface="virtual", channel=channel)
-    server = SocketcandServer({"leg0": channel})
+    """A socketcand server on 127.0.0.1 offering ``leg0``, and that bus's device side."""
+    server = SocketcandServer(["leg0"])
     server.start()
-    yield server, device
+    yield server, server.bus("leg0")
     server.close()
-    device.shutdown()

@@ -129,3 +129,111 @@ def test_a_second_process_drives_the_simulated_leg(
         np.testing.assert_allclose(report["positions"], [0.2, 0.8, -1.2], atol=0.05)
         assert all(sim.motor(i).frames_accepted > 50 for i in (1, 2, 3))
         assert not any(sim.motor(i).in_motor_mode for i in (1, 2, 3))
+
+
+def test_motors_served_in_the_servers_thread_answer_the_driver() -> None:
+    server = SocketcandServer(["leg0"])
+    sim = SimMitMotors(server.bus("leg0"), SPECS)
+    server.serve_motors("leg0", sim)
+    with server:
+        client = _client(server)
+        try:
+            driver = MitCanDriver(client, leg_joints())
+            driver.enable(timeout=1.0, ramp=0.02)
+            target = np.array([0.1, 0.6, -1.5])
+            for _ in range(150):
+                now = time.monotonic()
+                driver.collect(now)
+                driver.send(target, np.zeros(3), now)
+                time.sleep(0.003)
+            time.sleep(0.02)
+            driver.collect(time.monotonic())
+            np.testing.assert_allclose(driver.positions, target, atol=0.05)
+            assert driver.health.ok
+            driver.disable(timeout=1.0)
+            assert not any(sim.motor(i).in_motor_mode for i in (1, 2, 3))
+        finally:
+            client.shutdown()
+    assert server.bad_messages == 0
+
+
+def test_a_served_motors_delayed_reply_and_an_injected_error_frame_arrive() -> None:
+    server = SocketcandServer(["leg0"])
+    sim = SimMitMotors(server.bus("leg0"), SPECS)
+    server.serve_motors("leg0", sim)
+    with server:
+        client = _client(server)
+        try:
+            sim.inject(2, delay=0.1)
+            start = time.monotonic()
+            client.send(can.Message(arbitration_id=2, data=bytes(8), is_extended_id=False))
+            reply = client.recv(timeout=5.0)
+            waited = time.monotonic() - start
+            assert reply is not None and reply.arbitration_id == 0 and reply.data[0] == 2
+            assert 0.1 <= waited < 1.0, waited  # due 0.1 s after the frame, not at a poll
+            sim.inject_bus_error("error_passive")  # from this thread: the server must wake
+            error = client.recv(timeout=5.0)
+            assert error is not None and error.is_error_frame
+        finally:
+            client.shutdown()
+
+
+def test_clients_of_one_bus_see_each_other_and_the_device_but_not_themselves(
+    socketcand_leg0: tuple[SocketcandServer, can.BusABC],
+) -> None:
+    server, device = socketcand_leg0
+    first, second = _client(server), _client(server)
+    try:
+        time.sleep(0.1)  # past both handshakes' grace
+        first.send(can.Message(arbitration_id=0x11, data=b"\x01", is_extended_id=False))
+        seen = second.recv(timeout=5.0)
+        assert seen is not None and (seen.arbitration_id, bytes(seen.data)) == (0x11, b"\x01")
+        got = device.recv(timeout=5.0)
+        assert got is not None and got.arbitration_id == 0x11
+        device.send(can.Message(arbitration_id=0x22, data=b"\x02", is_extended_id=False))
+        for client in (first, second):
+            back = client.recv(timeout=5.0)
+            assert back is not None and back.arbitration_id == 0x22
+        assert first.recv(timeout=0.2) is None  # not its own 0x11
+    finally:
+        first.shutdown()
+        second.shutdown()
+
+
+def test_a_client_that_hangs_up_leaves_the_others_served(
+    socketcand_leg0: tuple[SocketcandServer, can.BusABC],
+) -> None:
+    server, device = socketcand_leg0
+    gone, staying = _client(server), _client(server)
+    try:
+        gone.shutdown()
+        time.sleep(0.1)
+        for k in range(3):
+            device.send(can.Message(arbitration_id=k, data=bytes(8), is_extended_id=False))
+        assert [m.arbitration_id for m in (staying.recv(timeout=5.0) for _ in range(3))
+                if m is not None] == [0, 1, 2]
+        staying.send(can.Message(arbitration_id=7, data=b"", is_extended_id=False))
+        msg = device.recv(timeout=5.0)
+        assert msg is not None and msg.arbitration_id == 7
+    finally:
+        staying.shutdown()
+    assert server.bad_messages == 0
+
+
+def test_bad_server_arguments_are_refused_and_nothing_is_left_open() -> None:
+    with pytest.raises(ValueError, match="at least one bus"):
+        SocketcandServer([])
+    server = SocketcandServer(["leg0"])
+    try:
+        with pytest.raises(ValueError, match="no bus 'leg9'; this server has leg0"):
+            server.bus("leg9")
+        sim = SimMitMotors(server.bus("leg0"), SPECS)
+        with pytest.raises(ValueError, match="no bus 'leg9'"):
+            server.serve_motors("leg9", sim)
+        server.start()
+        with pytest.raises(RuntimeError, match="before start"):
+            server.serve_motors("leg0", sim)
+    finally:
+        server.close()
+    with pytest.raises(OSError):
+        socket.create_connection(("127.0.0.1", server.port), timeout=1.0)
