@@ -141,13 +141,18 @@ class SimMotor:
         steps = math.ceil(dt / _SUBSTEP)
         h = dt / steps
         inertia, damping = self.spec.inertia, self.spec.damping
-        # torque() inlined: this loop runs for every motor at 2 kHz in a kinematic world
-        c, t_max = self.applied, self.limits.t_max
+        # torque() inlined, constants hoisted: this loop runs for every motor at 2 kHz in a
+        # kinematic world, and is most of that world's CPU
+        c, t_max, gain = self.applied, self.limits.t_max, h / inertia
+        kp, kd, p_des, v_des, t_ff = c.kp, c.kd, c.position, c.velocity, c.torque
         p, v = self.position, self.velocity
         for _ in range(steps):
-            tau = c.kp * (c.position - p) + c.kd * (c.velocity - v) + c.torque
-            tau = min(max(tau, -t_max), t_max)
-            v += h * (tau - damping * v) / inertia
+            tau = kp * (p_des - p) + kd * (v_des - v) + t_ff
+            if tau > t_max:
+                tau = t_max
+            elif tau < -t_max:
+                tau = -t_max
+            v += gain * (tau - damping * v)
             p += h * v
         self.position, self.velocity = p, v
 
