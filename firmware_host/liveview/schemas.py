@@ -17,14 +17,17 @@ _NAMES: Schema = {"type": "array", "items": {"type": "string"}}
 
 JOINT_STATES: Schema = {
     "title": "gaitd.JointStates",
-    "description": "Joint angles by name: measured (null = never measured) and commanded",
+    "description": "Joint angles by name: measured (0 for a joint in not_measured) and "
+                   "commanded",
     "type": "object",
     "properties": {
         "timestamp": _TIME,
         "tick": {"type": "integer", "minimum": 0},
         "name": _NAMES,
-        "position": {"type": "array", "items": {"type": ["number", "null"]},
+        "position": {"type": "array", "items": {"type": "number"},
                      "description": "rad, the last measured angle"},
+        "not_measured": {**_NAMES, "description": "the joints that have not answered yet; "
+                                                  "left out once all have"},
         "target": {"type": "array", "items": {"type": "number"},
                    "description": "rad, after the safety stage"},
     },

@@ -30,6 +30,7 @@ from firmware_host.recording.messages import (
     frame_transform,
     joint_transforms,
     log_message,
+    split_measured,
     timestamp,
 )
 from firmware_host.recording.records import LOG_LEVELS
@@ -102,8 +103,12 @@ class LiveTranslator:
         measured = joints.get("measured") or []
         if not isinstance(names, list) or not isinstance(target, list):
             return
-        out.append(("/joint_states", {"timestamp": timestamp(ns), "tick": joints["tick"],
-                                      "name": names, "position": measured, "target": target}))
+        position, not_measured = _measured(measured, names)
+        states: dict[str, Any] = {"timestamp": timestamp(ns), "tick": joints["tick"],
+                                  "name": names, "position": position, "target": target}
+        if not_measured:
+            states["not_measured"] = not_measured
+        out.append(("/joint_states", states))
         if tuple(names) != self._joint_names or len(measured) != len(names):
             if not self._mismatch_told:
                 self._mismatch_told = True
@@ -124,6 +129,11 @@ class LiveTranslator:
         imu = view.telemetry.get("imu", {})
         cpg = view.telemetry.get("cpg", {})
         stale = bool(imu.get("stale", True))
+        measured, not_measured = _measured(joints.get("measured"), joints["name"])
+        angles = [imu.get(a) for a in ("roll", "pitch", "yaw")]
+        attitude: dict[str, Any] = {"stale": stale}
+        if not stale and all(isinstance(a, int | float) for a in angles):
+            attitude = dict(zip(("roll", "pitch", "yaw"), angles, strict=True)) | attitude
         out.append(("/tick", {
             "tick": joints["tick"],
             "t": joints.get("t", 0.0),
@@ -132,13 +142,13 @@ class LiveTranslator:
             "mode": status.get("mode", ""),
             "gait": cpg.get("gait", status.get("gait", "")),
             "joints": {"name": joints["name"], "target": joints["target"],
-                       "measured": joints.get("measured") or [None] * len(joints["name"])},
+                       "measured": measured}
+                      | ({"not_measured": not_measured} if not_measured else {}),
             "legs": {"name": cpg.get("leg", []), "phase": cpg.get("phase", []),
                      "amplitude": cpg.get("amplitude", []), "offset": cpg.get("offset", []),
                      "feed": cpg.get("feed", []), "support": cpg.get("support", []),
                      "duty": cpg.get("duty", 0.0)},
-            "attitude": {axis: None if stale else imu.get(axis) for axis in
-                         ("roll", "pitch", "yaw")} | {"stale": stale},
+            "attitude": attitude,
             "command": {k: status[k] for k in ("gait", "speed", "amplitude", "heading")
                         if k in status},
         }))
@@ -193,3 +203,12 @@ def gait_diagram(cpg: Mapping[str, Any], ns: int) -> Message:
         "phase": list(cpg.get("phase", [])),
         "lane": [i + (SUPPORT_LANE if s else 0.0) for i, s in enumerate(support)],
     }
+
+
+
+def _measured(values: Any, names: list[str]) -> tuple[list[float], list[str]]:
+    """Telemetry's measured angles (null: not answered yet) as the recording writes them;
+    all unknown if they are missing or do not match the names."""
+    if not isinstance(values, list) or len(values) != len(names):
+        values = [None] * len(names)
+    return split_measured([v if isinstance(v, int | float) else None for v in values], names)

@@ -11,7 +11,6 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from firmware_host.description.kinematics import Chain
-from firmware_host.jsonsafe import nullable
 from firmware_host.recording.records import RecordLayout, TickSample
 
 Message = dict[str, Any]
@@ -41,11 +40,31 @@ def quaternion(roll: float, pitch: float, yaw: float) -> dict[str, float]:
     }
 
 
+def split_measured(values: Sequence[float | None], names: Sequence[str]
+                   ) -> tuple[list[float], list[str]]:
+    """Measured angles as Foxglove can read them (module ``schemas``: no nulls): the values
+    with 0.0 where a joint has none (NaN or None), and the names of those joints."""
+    numbers: list[float] = []
+    missing: list[str] = []
+    for name, value in zip(names, values, strict=True):
+        if value is None or not math.isfinite(value):
+            numbers.append(0.0)
+            missing.append(name)
+        else:
+            numbers.append(float(value))
+    return numbers, missing
+
+
 def tick_message(sample: TickSample, layout: RecordLayout, mode: str, gait: str,
                  command: Mapping[str, Any]) -> Message:
     """``/tick`` (``gaitd.Tick``) for one sample and the state in force."""
-    attitude = sample.attitude
-    roll, pitch, yaw = (None, None, None) if attitude is None else attitude
+    measured, not_measured = split_measured(sample.measured, layout.joint_names)
+    joints: Message = {"name": layout.joint_names, "target": sample.target, "measured": measured}
+    if not_measured:
+        joints["not_measured"] = not_measured
+    attitude: Message = {"stale": sample.stale}
+    if sample.attitude is not None:
+        attitude = dict(zip(("roll", "pitch", "yaw"), sample.attitude, strict=True)) | attitude
     return {
         "tick": sample.tick,
         "t": sample.t,
@@ -53,12 +72,11 @@ def tick_message(sample: TickSample, layout: RecordLayout, mode: str, gait: str,
         "lateness_us": sample.lateness_us,
         "mode": mode,
         "gait": gait,
-        "joints": {"name": layout.joint_names, "target": sample.target,
-                   "measured": nullable(sample.measured)},
+        "joints": joints,
         "legs": {"name": layout.leg_names, "phase": sample.phase,
                  "amplitude": sample.amplitude, "offset": sample.offset,
                  "feed": sample.feed, "support": sample.support, "duty": sample.duty},
-        "attitude": {"roll": roll, "pitch": pitch, "yaw": yaw, "stale": sample.stale},
+        "attitude": attitude,
         "command": command,
     }
 

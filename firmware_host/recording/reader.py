@@ -152,9 +152,11 @@ class _TickColumns:
                            self.arrays.items()}
         i, a = self.n, self.arrays
         measured = joints["measured"]
-        if None in measured:
-            measured = [np.nan if v is None else v for v in measured]
-        present = att["roll"] is not None
+        missing = set(joints.get("not_measured", ()))
+        if missing or None in measured:  # older recordings wrote null for these
+            measured = [np.nan if v is None or name in missing else v
+                        for name, v in zip(joints["name"], measured, strict=False)]
+        present = att.get("roll") is not None
         try:
             for key in ("tick", "t", "dt", "lateness_us"):
                 a[key][i] = msg[key]

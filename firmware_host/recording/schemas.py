@@ -5,6 +5,12 @@ Foxglove's exact names (``foxglove.Log``, ``foxglove.FrameTransform``) and the f
 Foxglove's own schemas require (foxglove-sdk ``schemas/jsonschema``); a name that differs
 by one character makes Foxglove treat the channel as an unknown type. gaitd's own
 types are ``gaitd.Tick``, ``gaitd.Command`` and ``gaitd.Status``.
+
+Foxglove's JSON-schema reader (``parseJsonSchema`` of its open-source ``mcap-support``, as
+Lichtblick 1.28 still has it) takes exactly one ``type`` per field and drops the whole
+channel for a field typed ``["number", "null"]``. So no value is ever null: the attitude
+is left out while there is none, and a joint that has not answered yet reads 0 and is
+named in ``not_measured``.
 """
 
 from __future__ import annotations
@@ -25,9 +31,8 @@ _TIME: Schema = {
 }
 
 
-def _numbers(description: str, nullable: bool = False) -> Schema:
-    item: Schema = {"type": ["number", "null"] if nullable else "number"}
-    return {"type": "array", "items": item, "description": description}
+def _numbers(description: str) -> Schema:
+    return {"type": "array", "items": {"type": "number"}, "description": description}
 
 
 _NAMES: Schema = {"type": "array", "items": {"type": "string"}}
@@ -97,7 +102,10 @@ TICK: Schema = {
             "properties": {
                 "name": _NAMES,
                 "target": _numbers("rad"),
-                "measured": _numbers("rad; null = not measured this tick", nullable=True),
+                "measured": _numbers("rad, the last measured angles; 0 for a joint in "
+                                     "not_measured"),
+                "not_measured": {**_NAMES, "description": "the joints that have not answered "
+                                                          "yet; left out once all have"},
             },
             "required": ["name", "target", "measured"],
         },
@@ -117,11 +125,11 @@ TICK: Schema = {
         "attitude": {
             "type": "object",
             "properties": {
-                **{axis: {"type": ["number", "null"], "description": "rad; null = no IMU"}
+                **{axis: {"type": "number", "description": "rad; left out without an attitude"}
                    for axis in ("roll", "pitch", "yaw")},
                 "stale": {"type": "boolean"},
             },
-            "required": ["roll", "pitch", "yaw", "stale"],
+            "required": ["stale"],
         },
         "command": {"type": "object", "description": "the command state in force"},
     },

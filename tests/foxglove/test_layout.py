@@ -51,6 +51,8 @@ def test_the_layout_has_its_five_panels_and_a_tree_of_exactly_them() -> None:
     assert sorted(panels_in(loaded["layout"])) == sorted(panels)
     assert sorted(p.split("!")[0] for p in panels) == ["3D", "Plot", "Plot", "Plot", "RosOut"]
     titles = {p: c["foxglovePanelTitle"] for p, c in panels.items()}
+    # Lichtblick (the open-source Foxglove Studio fork) reads its own key, with no fallback.
+    assert {p: c["lichtblickPanelTitle"] for p, c in panels.items()} == titles
     assert titles["Plot!gait"].startswith("gait diagram")
     assert titles["Plot!attitude"].startswith("attitude")
     assert titles["Plot!lateness"].startswith("loop lateness")
@@ -65,8 +67,7 @@ def test_every_plotted_path_is_a_number_the_live_view_serves() -> None:
     assert plotted["Plot!lateness"] == ["/tick.lateness_us"]
     for paths in plotted.values():
         for path in paths:
-            kind = field_schema(path)["type"]
-            assert "number" in (kind if isinstance(kind, list) else [kind]), path
+            assert field_schema(path)["type"] == "number", path
 
 
 def test_the_3d_view_draws_the_urdf_topic_and_follows_base_link() -> None:
