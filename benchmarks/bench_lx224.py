@@ -22,6 +22,11 @@ plans with). CPU per tick is the driver thread's CPU time per tick. ``coll`` cou
 collisions the simulator saw, ``missed`` replies that never came in time (lock-step: short
 reads).
 
+Below the table, the transport's own share: one byte's round trip over a pty to an echo
+process (the simulator's transport, at its priority), and the full sweep one bus could
+reach if the host took no time at all beyond that round trip and the servo latency: the
+attainable rate here, which the ceiling's zero latency is not.
+
 The simulated servos run in a child process (as a real bus is outside the host), at
 real-time priority where this user may, with ``--latency-us`` servo latency (default 150).
 
@@ -34,6 +39,7 @@ import argparse
 import contextlib
 import json
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -88,11 +94,60 @@ class Row:
         return self.cycles_hz if self.cycle == "stream" else self.sweeps_hz
 
 
+def _realtime() -> None:
+    """SCHED_FIFO 1 where this user may (the simulated bus is outside the host)."""
+    with contextlib.suppress(OSError):
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+
+
+def serve_echo(path: str) -> int:
+    """The child process of :func:`pty_round_trip`: echo every byte on ``path`` until 'q'."""
+    _realtime()
+    fd = os.open(path, os.O_RDWR | os.O_NOCTTY)
+    tty.setraw(fd)  # flushes pending input: the parent sends only after the line below
+    print("ready", flush=True)
+    try:
+        while (data := os.read(fd, 64)) != b"q":
+            os.write(fd, data)
+    finally:
+        os.close(fd)
+    return 0
+
+
+def pty_round_trip(samples: int) -> tuple[float, float]:
+    """Median and p99 [s] of one byte's round trip over a pty to an echo process, read
+    with select() as the driver reads."""
+    master, slave = os.openpty()
+    tty.setraw(master)
+    tty.setraw(slave)
+    echo = subprocess.Popen([sys.executable, __file__, "--echo", os.ttyname(slave)],
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        assert echo.stdout is not None and echo.stdout.readline() == "ready\n"
+        trips = np.empty(samples)
+        for k in range(samples):
+            start = time.perf_counter()
+            os.write(master, b"x")
+            if not select.select([master], [], [], 1.0)[0]:
+                raise RuntimeError("the echo process did not answer within 1 s")
+            os.read(master, 64)
+            trips[k] = time.perf_counter() - start
+            time.sleep(0.0005)
+        os.write(master, b"q")
+        echo.wait(timeout=10)
+    finally:
+        if echo.poll() is None:
+            echo.kill()
+            echo.wait()
+        os.close(master)
+        os.close(slave)
+    return float(np.median(trips)), float(np.percentile(trips, 99))
+
+
 def serve_device(buses: int, latency_s: float) -> int:
     """The child process: simulated servos on ``buses`` ptys until SIGINT; SIGUSR1 prints
     the collisions so far (one JSON line)."""
-    with contextlib.suppress(OSError):  # the simulator threads started below inherit it
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+    _realtime()  # the simulator threads started below inherit it
     per = N_SERVOS // buses
     groups = [list(range(1 + b * per, 1 + (b + 1) * per)) for b in range(buses)]
     sims = [SimServoBus(ids, latency_s=latency_s) for ids in groups]
@@ -353,10 +408,13 @@ def main(argv: list[str] | None = None) -> int:
         "--latency-us", type=float, default=150.0, help="simulated servo latency (µs)"
     )
     parser.add_argument("--device", type=int, metavar="BUSES", help=argparse.SUPPRESS)
+    parser.add_argument("--echo", metavar="PTY", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     latency = args.latency_us * 1e-6
     if args.device is not None:
         return serve_device(args.device, latency)
+    if args.echo is not None:
+        return serve_echo(args.echo)
     ticks = 10 if args.quick else 200
     rows: list[Row] = []
     for n_buses in (1, 2, 3):
@@ -368,6 +426,7 @@ def main(argv: list[str] | None = None) -> int:
         finally:
             device.stop()
     write_us, collect_us = hot_costs(100 if args.quick else 400)
+    trip, trip_p99 = pty_round_trip(200 if args.quick else 2000)
     print(
         f"LX-224HV, {N_SERVOS} servos at {BAUD} baud, servo latency {args.latency_us:g} µs, "
         f"{ticks} driver ticks per row (reply timeout {REPLY_TIMEOUT_S * 1e3:g} ms; "
@@ -394,6 +453,15 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"hot (warm-cache) driver CPU: write() of 18 servos {write_us:.0f} µs, "
         f"collect() of its read's reply {collect_us:.0f} µs"
+    )
+    wire = 1.0 / ceiling_hz(N_SERVOS, N_SERVOS)
+    attainable = 1.0 / (wire + N_SERVOS * (latency + trip))
+    full = [r for r in rows if r.buses == 1 and r.cycle == "full"]
+    print(
+        f"transport: pty round trip median {trip * 1e6:.0f} µs, p99 {trip_p99 * 1e6:.0f} µs; "
+        f"1 bus full sweep attainable {attainable:.1f} Hz = {attainable * wire:.0%} of the "
+        f"ceiling (zero host time beyond the round trip and the servo latency); reached: "
+        + ", ".join(f"{r.loop} {r.sweeps_hz * wire:.0%}" for r in full)
     )
     return 0
 

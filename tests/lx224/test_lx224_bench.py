@@ -3,6 +3,7 @@ missed reply: correctness of every row, not its timing (issue 11.12)."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -38,3 +39,8 @@ def test_quick_run_prints_the_table_without_collisions_or_missed_replies() -> No
         assert r["coll"] == "0" and r["missed"] == "0", (r, result.stdout)
         assert (r["turn"] == "-") == (r["loop"] == "lockstep"), r
     assert lines[15].startswith("hot (warm-cache) driver CPU")
+    transport = re.match(r"transport: pty round trip median (\d+) µs, p99 (\d+) µs; 1 bus full "
+                         r"sweep attainable ([\d.]+) Hz = (\d+)% of the ceiling", lines[16])
+    assert transport is not None, lines[16]
+    median, p99, attainable, share = map(float, transport.groups())
+    assert 0 < median <= p99 and 0 < attainable < 26.7 and 0 < share < 100
