@@ -83,30 +83,36 @@ def test_malformed_sends_are_dropped_and_counted(
         assert server.bad_messages == 5
 
 
+def _drive_the_leg(server: SocketcandServer, sim: SimMitMotors) -> None:
+    """The real driver over a socketcand client enables the leg, holds a target for
+    150 ticks, reads it back and disables the motors."""
+    client = _client(server)
+    try:
+        driver = MitCanDriver(client, leg_joints())
+        driver.enable(timeout=1.0, ramp=0.02)
+        target = np.array([0.1, 0.6, -1.5])
+        for _ in range(150):
+            now = time.monotonic()
+            driver.collect(now)
+            driver.send(target, np.zeros(3), now)
+            time.sleep(0.003)
+        time.sleep(0.02)
+        driver.collect(time.monotonic())
+        np.testing.assert_allclose(driver.positions, target, atol=0.05)
+        assert driver.health.ok
+        driver.disable(timeout=1.0)
+        assert not any(sim.motor(i).in_motor_mode for i in (1, 2, 3))
+    finally:
+        client.shutdown()
+
+
 def test_driver_over_socketcand_in_process(
     socketcand_leg0: tuple[SocketcandServer, can.BusABC],
 ) -> None:
     server, device = socketcand_leg0
-    client = _client(server)
-    try:
-        with SimMitMotors(device, SPECS) as sim:
-            sim.start()
-            driver = MitCanDriver(client, leg_joints())
-            driver.enable(timeout=1.0, ramp=0.02)
-            target = np.array([0.1, 0.6, -1.5])
-            for _ in range(150):
-                now = time.monotonic()
-                driver.collect(now)
-                driver.send(target, np.zeros(3), now)
-                time.sleep(0.003)
-            time.sleep(0.02)
-            driver.collect(time.monotonic())
-            np.testing.assert_allclose(driver.positions, target, atol=0.05)
-            assert driver.health.ok
-            driver.disable(timeout=1.0)
-            assert not any(sim.motor(i).in_motor_mode for i in (1, 2, 3))
-    finally:
-        client.shutdown()
+    with SimMitMotors(device, SPECS) as sim:
+        sim.start()
+        _drive_the_leg(server, sim)
 
 
 def test_a_second_process_drives_the_simulated_leg(
@@ -136,24 +142,7 @@ def test_motors_served_in_the_servers_thread_answer_the_driver() -> None:
     sim = SimMitMotors(server.bus("leg0"), SPECS)
     server.serve_motors("leg0", sim)
     with server:
-        client = _client(server)
-        try:
-            driver = MitCanDriver(client, leg_joints())
-            driver.enable(timeout=1.0, ramp=0.02)
-            target = np.array([0.1, 0.6, -1.5])
-            for _ in range(150):
-                now = time.monotonic()
-                driver.collect(now)
-                driver.send(target, np.zeros(3), now)
-                time.sleep(0.003)
-            time.sleep(0.02)
-            driver.collect(time.monotonic())
-            np.testing.assert_allclose(driver.positions, target, atol=0.05)
-            assert driver.health.ok
-            driver.disable(timeout=1.0)
-            assert not any(sim.motor(i).in_motor_mode for i in (1, 2, 3))
-        finally:
-            client.shutdown()
+        _drive_the_leg(server, sim)
     assert server.bad_messages == 0
 
 
