@@ -32,7 +32,6 @@ Matrix = tuple[tuple[float, float, float], tuple[float, float, float], tuple[flo
 MountingSpec = Sequence[float] | Sequence[Sequence[float]] | npt.NDArray[np.float64]
 
 _ORTHONORMAL_TOLERANCE = 1e-6
-_GIMBAL = 1.0 - 1e-12
 
 
 def rotation(roll: float, pitch: float, yaw: float) -> Matrix:
@@ -52,11 +51,18 @@ def euler(m: Matrix) -> Euler:
 
     Roll and yaw are in (−π, π], pitch in [−π/2, π/2]. At pitch ±π/2 only roll ∓ yaw is
     defined; roll is then reported as 0 and the whole rotation goes into yaw.
+
+    Yaw comes first, then roll and pitch from ``Rz(−yaw)·m = Ry(pitch)·Rx(roll)``, whose
+    entries are of order one: unlike ``asin(−m₂₀)`` and ``atan2(m₂₁, m₂₂)``, this keeps the
+    angles exact to rounding however close the pitch is to ±π/2.
     """
-    s = -m[2][0]
-    if abs(s) >= _GIMBAL:
-        return (0.0, math.copysign(math.pi / 2, s), math.atan2(-m[0][1], m[1][1]))
-    return (math.atan2(m[2][1], m[2][2]), math.asin(s), math.atan2(m[1][0], m[0][0]))
+    if m[0][0] == 0.0 and m[1][0] == 0.0:  # pitch exactly ±π/2
+        return (0.0, math.copysign(math.pi / 2, -m[2][0]), math.atan2(-m[0][1], m[1][1]))
+    yaw = math.atan2(m[1][0], m[0][0])
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    cos_pitch = cy * m[0][0] + sy * m[1][0]
+    roll = math.atan2(sy * m[0][2] - cy * m[1][2], cy * m[1][1] - sy * m[0][1])
+    return (roll, math.atan2(-m[2][0], cos_pitch), yaw)
 
 
 def multiply(a: Matrix, b: Matrix) -> Matrix:

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from drivers.imu.mounting import Mounting, euler, mounting_matrix, rotation
@@ -32,6 +32,14 @@ def test_rotation_matrix_is_z_then_y_then_x() -> None:
 @given(roll=ANGLE, pitch=PITCH, yaw=ANGLE)
 def test_euler_inverts_rotation(roll: float, pitch: float, yaw: float) -> None:
     assert _close(euler(rotation(roll, pitch, yaw)), (roll, pitch, yaw), 1e-9)
+
+
+@pytest.mark.parametrize("short", [1e-4, 1.2e-7, 1e-10])
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_euler_is_exact_right_up_to_the_gimbal_lock(short: float, sign: float) -> None:
+    # Within 1.4e-6 rad of ±90° the angles once snapped to the lock and lost the rest.
+    pitch = sign * (math.pi / 2 - short)
+    assert _close(euler(rotation(0.3, pitch, -0.7)), (0.3, pitch, -0.7), 1e-9)
 
 
 @pytest.mark.parametrize("pitch", [math.pi / 2, -math.pi / 2])
@@ -77,6 +85,8 @@ def test_matrix_and_angles_describe_the_same_mounting() -> None:
     body=st.tuples(ANGLE, PITCH, ANGLE),
     mount=st.tuples(ANGLE, st.floats(-math.pi / 2, math.pi / 2), ANGLE),
 )
+# A sensor pitched 1.2e-7 rad short of 90°: the pitch must not snap to 90° (it once did).
+@example(body=(0.0, 1.192092896e-07, 0.0), mount=(0.0, math.pi / 2, 0.0))
 def test_sensor_then_body_attitude_is_the_body(
     body: tuple[float, float, float], mount: tuple[float, float, float]
 ) -> None:
