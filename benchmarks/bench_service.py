@@ -3,10 +3,13 @@
 For each robot at 100, 250 and 500 Hz: run `gaitd sim` in-process (same loop, drivers and
 transports; no network link) for the duration - stand-up, walking, walk-down - and print
 lateness p50 / p99 / max, work time and overruns, beside a bare deadline loop doing no
-work at the same rates in the same run (the machine's own floor).
+work at the same rates in the same run (the machine's own floor). A rate the robot's buses
+cannot carry (``gaitd check-config`` warns of it: the hexapod's 115200-baud buses write six
+servos in 5.2 ms, so positions are not read above 192 Hz and the lost-joint rule e-stops
+it) is not run; the bench says why.
 
     python benchmarks/bench_service.py            # 60 s per row
-    python benchmarks/bench_service.py --quick    # 2 s per row, 250 Hz only
+    python benchmarks/bench_service.py --quick    # 2 s per row, each robot at its own rate
     python benchmarks/bench_service.py --rows zenoh --duration 20   # only the +zenoh rows
 """
 
@@ -29,8 +32,10 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_loop_floor import measure_floor, table
 
+from firmware_host.budget import bus_budgets
 from firmware_host.clock import LoopSnapshot
 from firmware_host.description.load import load_description, shipped_description_path
+from firmware_host.description.model import RobotDescription
 from firmware_host.link.config import LinkOverrides
 from firmware_host.runner import open_links, run_service
 from firmware_host.service import walk_when_standing
@@ -45,6 +50,25 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def _at(robot: str, rate_hz: float | None = None) -> RobotDescription:
+    """The shipped description of ``robot``, at ``rate_hz`` (None: its own rate)."""
+    description = load_description(shipped_description_path(robot))
+    return description if rate_hz is None else replace(description, rate_hz=rate_hz)
+
+
+def carried(robot: str, rates: Sequence[float]) -> tuple[list[float], list[str]]:
+    """The ``rates`` [Hz] whose every tick the robot's buses carry, and for each other one
+    why not (the bus budget's warning)."""
+    run, skipped = [], []
+    for hz in rates:
+        warnings = [b.warning for b in bus_budgets(_at(robot, hz)) if b.warning]
+        if warnings:
+            skipped.append(f"{robot} {hz:g} Hz: not run, {'; '.join(warnings)}")
+        else:
+            run.append(hz)
+    return run, skipped
+
+
 def measure_service(
     robot: str,
     rate_hz: float,
@@ -55,7 +79,7 @@ def measure_service(
 ) -> tuple[LoopSnapshot, str]:
     """One run of the service on ``robot``; ``record`` to an MCAP file, ``network`` with
     the Zenoh link and every telemetry stream at its default rate."""
-    description = replace(load_description(shipped_description_path(robot)), rate_hz=rate_hz)
+    description = _at(robot, rate_hz)
     links = open_links(
         description,
         network=network,
@@ -74,7 +98,8 @@ def measure_service(
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
-        "--quick", action="store_true", help="2 s per row instead of 60 s, 250 Hz only"
+        "--quick", action="store_true",
+        help="2 s per row instead of 60 s, each robot at its own rate only",
     )
     parser.add_argument(
         "--rows",
@@ -84,27 +109,34 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, help="seconds per row (default 60, quick 2)")
     args = parser.parse_args(argv)
     duration = args.duration or (2.0 if args.quick else 60.0)
-    rates = (250.0,) if args.quick else RATES_HZ
-    record_rates = (250.0,) if args.quick else (250.0, 500.0)
     logging.getLogger("can.interfaces.socketcand").setLevel(logging.ERROR)
     def chosen(name: str) -> bool:
         return args.rows is None or args.rows in name
 
+    robots = ("hexapod", "quadruped")
+    own = {robot: _at(robot).rate_hz for robot in robots}
+    rates, record_rates, skipped = {}, {}, []
+    for robot in robots:
+        rates[robot], why = carried(robot, (own[robot],) if args.quick else RATES_HZ)
+        skipped += why
+        record_rates[robot], why = carried(
+            robot, (own[robot],) if args.quick else (250.0, 500.0))
+        skipped += [line for line in why if line not in skipped]
     rows: list[tuple[str, float, LoopSnapshot]] = []
     faults = []
-    for hz in rates:
+    for hz in sorted({own[r] for r in robots} if args.quick else RATES_HZ):
         if chosen("bare loop"):
             rows.append(("bare loop", hz, measure_floor(hz, duration)))
     floor_rows = len(rows)
-    for robot in ("hexapod", "quadruped"):
-        for hz in rates:
+    for robot in robots:
+        for hz in rates[robot]:
             if chosen(f"{robot} sim"):
                 snapshot, fault = measure_service(robot, hz, duration)
                 rows.append((f"{robot} sim", hz, snapshot))
                 faults.append(f"{robot} {hz:g} Hz: faults {fault}")
     with tempfile.TemporaryDirectory() as scratch:
-        for robot in ("hexapod", "quadruped"):
-            for hz in record_rates:
+        for robot in robots:
+            for hz in record_rates[robot]:
                 if chosen(f"{robot} +record"):
                     snapshot, fault = measure_service(
                         robot, hz, duration / 2, record=Path(scratch) / f"{robot}{hz:g}.mcap"
@@ -112,9 +144,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                     rows.append((f"{robot} +record", hz, snapshot))
                     faults.append(f"{robot} {hz:g} Hz recording: faults {fault}")
             if chosen(f"{robot} +zenoh"):
-                snapshot, fault = measure_service(robot, 250.0, duration / 2, network=True)
-                rows.append((f"{robot} +zenoh", 250.0, snapshot))
-                faults.append(f"{robot} 250 Hz telemetry on: faults {fault}")
+                snapshot, fault = measure_service(robot, own[robot], duration / 2, network=True)
+                rows.append((f"{robot} +zenoh", own[robot], snapshot))
+                faults.append(f"{robot} {own[robot]:g} Hz telemetry on: faults {fault}")
     print(
         f"gaitd sim loop, {duration:g} s per row (stand-up, walk, walk-down); "
         "lateness = wake − deadline"
@@ -126,7 +158,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"  {name:<14} {hz:5.0f} Hz  {s.work_p50_us:7.0f} {s.work_p99_us:7.0f} "
             f"{s.work_max_us:8.0f}"
         )
-    print("\n".join(faults))
+    print("\n".join(faults + skipped))
     return 0
 
 
