@@ -32,9 +32,10 @@ class _KeptFigure(Figure):
 @pytest.fixture(scope="module")
 def walked(tmp_path_factory: pytest.TempPathFactory) -> Recording:
     path = tmp_path_factory.mktemp("plot") / "walk.mcap"
-    subprocess.run([sys.executable, "-m", "firmware_host.cli", "sim", "--duration", "3",
-                    "--no-network", "--record", str(path)], capture_output=True, timeout=180,
-                   check=True)
+    done = subprocess.run([sys.executable, "-m", "firmware_host.cli", "sim", "--duration", "3",
+                           "--no-network", "--record", str(path)], capture_output=True,
+                          text=True, timeout=180, check=False)
+    assert done.returncode == 0, done.stdout + done.stderr  # the summary says what went wrong
     return read_recording(path)
 
 
