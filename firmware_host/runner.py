@@ -88,9 +88,14 @@ def run_service(
     description overbooks, and the drivers' :class:`~drivers.errors.DeviceError` if the
     hardware cannot be brought up; then nothing has moved.
     """
-    bus_budgets(description)
+    budgets = bus_budgets(description)
     locomotion = build_locomotion(description)
     with open_hardware(description, pose_source) as hardware, scheduling_restored():
+        # A bus that cannot carry a tick's writes never reads a position, and the lost-joint
+        # rule then stops the robot: say so first, in `gaitd sim` as in `gaitd run`.
+        for budget in budgets:
+            if budget.warning:
+                links.log(0.0, "warning", budget.warning)
         rt = description.realtime
         report = apply_realtime(rt.priority, rt.lock_memory, rt.freeze_gc)
         if report.warning:

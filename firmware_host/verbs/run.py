@@ -48,9 +48,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 def run(args: argparse.Namespace) -> int:
     try:
         description = load_description(args.config)
-        for budget in bus_budgets(description):
-            if budget.warning:
-                print(f"gaitd run: warning: {budget.warning}", file=sys.stderr)
+        bus_budgets(description)  # an overbooked CAN bus is refused before anything opens
     except ConfigError as err:
         print(f"gaitd run: {err}", file=sys.stderr)
         return 2
