@@ -76,7 +76,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if verb in VERBS:
             require_for_verb(verb)
-        parser = build_parser(verb if verb in VERBS else None)
+        # ``--version`` alone needs no verb's parser, and so none of what the verbs import.
+        only = verb if verb in VERBS else ("" if argv == ["--version"] else None)
+        parser = build_parser(only)
         args = parser.parse_args(argv)
         if args.verb is None:
             parser.print_help()

@@ -39,7 +39,8 @@ def test_no_verb_prints_help_and_fails() -> None:
 
 
 def test_a_verb_imports_only_what_it_runs_on() -> None:
-    for argv in (["cmd", "--help"], ["sim", "--help"], ["run", "--help"], ["watch", "--help"]):
+    for argv in (["cmd", "--help"], ["sim", "--help"], ["run", "--help"], ["watch", "--help"],
+                 ["--version"]):
         rc, _, imported = modules_after(argv)
         assert rc == 0 and imported == [], (argv, imported)
 
