@@ -5,8 +5,8 @@ transports; no network link) for the duration - stand-up, walking, walk-down - a
 lateness p50 / p99 / max, work time and overruns, beside a bare deadline loop doing no
 work at the same rates in the same run (the machine's own floor). A rate the robot's buses
 cannot carry (``gaitd check-config`` warns of it: the hexapod's 115200-baud buses write six
-servos in 5.2 ms, so positions are not read above 192 Hz and the lost-joint rule e-stops
-it) is not run; the bench says why.
+servos in 5.2 ms, so above 142 Hz no position read fits a tick and the lost-joint rule
+e-stops it) is not run; the bench says why.
 
     python benchmarks/bench_service.py            # 60 s per row
     python benchmarks/bench_service.py --quick    # 2 s per row, each robot at its own rate
