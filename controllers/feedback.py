@@ -21,14 +21,24 @@ same angle (Eq. 13), which in the signal space of :mod:`controllers.layout` (kne
 Yaw acts on the stride, not as an offset. The yaw term u_i = σ_y(leg)·k_y·θ_yaw of Eq. 12
 scales leg i's thigh oscillation:
 
-    x_i = c_i + s_i·r_i·sin w_i + feed_i(pitch, roll),   s_i = 1 − clip(u_i, 0, 2)
+    x_i = c_i + s_i·r_i·sin w_i + feed_i(pitch, roll),
+    s_i = 1 − clip(u_i, 0, 2) + 0.2·clip(−u_i − 1, 0, 1)
 
-so a leg whose u_i is positive shortens its stride (s_i = 1 at u_i ≤ 0, 0 at u_i = 1: it
-steps in place, −1 at u_i ≥ 2: a full stride backward) and the robot turns towards that
-side, like a tracked vehicle. With θ_yaw > 0 (turned left of the heading) the right legs
-(σ_y = +1) shorten and the robot turns right, so k_y > 0 steers towards the heading; the
-turn rate is ≈ u·v/W (v the walking speed, W the track width between the feet of the two
-sides), which makes the heading a first-order loop of time constant W/(k_y·v).
+so a leg whose u_i is positive shortens its stride (s_i = 0 at u_i = 1: it steps in place,
+−1 at u_i ≥ 2: a full stride backward) and the robot turns towards that side, like a
+tracked vehicle. With θ_yaw > 0 (turned left of the heading) the right legs (σ_y = +1)
+shorten and the robot turns right, so k_y > 0 steers towards the heading; the turn rate
+is ≈ u·v/W (v the walking speed, W the track width between the feet of the two sides),
+which makes the heading a first-order loop of time constant W/(k_y·v). Once the turning
+side steps in place or backward (its u beyond 1, so the other side's u_i below −1), the
+other side lengthens its strides too, by up to a fifth (s_i = 1.2 at u_i ≤ −2): a turn
+that shortening alone can make no faster. Why: the quadruped's walk skid-steers a long,
+narrow footprint, and with strides only shortened it turned 0.5 rad in 10.45 s, short of
+the 10 s it should; with the stretch it takes 9.42 s (1.1: 9.60 s, 1.25–1.5: 9.43–9.50 s;
+`gaitd bench heading`, MuJoCo twin). The stretch waits for a stopped side because a
+stretch for every small correction (s_i = 1 + 0.2·clip(−u_i, 0, 1)) made the trot, whose
+k_y of 16 saturates at 0.0125 rad of error, roll over on the slope device, and took the
+re-stabilisation after walk → trot from 0.97 s to 6.1 s.
 
 Why not an offset: an additive thigh offset of opposite sign on the two sides rotates
 each foot's stroke about its own mount. That twists the body against its stance feet by a
@@ -44,10 +54,11 @@ filter of Eq. 1 at the preset's amplitude rate a (:func:`follow_stride`), so a h
 step or an IMU that goes stale mid-turn changes the strides as smoothly as an amplitude
 command does, never in a jump.
 
-Bound: |s_i| ≤ 1 by construction, so the yaw feedback can slow, stop or reverse a leg's
-stride but never lengthen it: whatever the heading command or the yaw error, the thigh
-moves within the excursion c ± r that the gait commands without feedback, and a heading
-step can never drive a joint to its limits (the service's clamp is not relied on).
+Bound: −1 ≤ s_i ≤ 1.2 by construction, so whatever the heading command or the yaw error,
+the thigh moves within c ± 1.2·r, a fifth beyond the excursion the gait commands without
+feedback, and a heading step can never drive a joint to its limits: every shipped gait's
+c ± 1.2·r lies inside its joints' limits (a test checks it; the service's clamp is not
+relied on).
 Wrap-around: θ_yaw is (yaw − heading) wrapped to [−π, π], so the robot always turns the
 short way and the error never jumps by 2π.
 """
@@ -120,19 +131,24 @@ class FeedbackGains:
 
 
 MAX_STRIDE_CUT = 2.0  # u_i beyond which a leg's stride is a full stride backward
+MAX_STRIDE_STRETCH = 0.2  # the most a leg's stride lengthens (at u_i ≤ −2): s_i ≤ 1.2
+STRIDE_RANGE = (-1.0, 1.0 + MAX_STRIDE_STRETCH)  # the bounds of s_i
 _SETTLED = 1e-12  # a stride factor this close to its target, and this still, is there
 
 
 def stride_factors(yaw_error: FloatArray, weights: FloatArray,
                    out: FloatArray | None = None) -> FloatArray:
-    """s_i = 1 − clip(σ_y·k_y·θ_yaw, 0, 2) per leg (module docstring), in [−1, 1].
+    """s_i = 1 − clip(u, 0, 2) + 0.2·clip(−u − 1, 0, 1) with u = σ_y·k_y·θ_yaw, per leg
+    (module docstring), in [−1, 1.2].
 
     ``yaw_error`` (batch,) [rad], already wrapped to [−π, π]; ``weights`` (batch, n) from
     :meth:`FeedbackGains.yaw_weights`. Returns (batch, n), into ``out`` if given.
     """
     u = np.multiply(weights, yaw_error[:, None], out=out)
+    stretch = MAX_STRIDE_STRETCH * np.clip(-u - 1.0, 0.0, 1.0)
     np.clip(u, 0.0, MAX_STRIDE_CUT, out=u)
     np.subtract(1.0, u, out=u)
+    u += stretch
     return u
 
 
@@ -141,8 +157,8 @@ def follow_stride(state: FloatArray, target: FloatArray, rate: float, dt: float)
     [s] towards ``target`` (batch, n) through Eq. 1's critically damped filter of ``rate``
     [1/s], the filter every amplitude command passes (module docstring): a step of the
     target from 1 to −1 moves the thigh no faster than an amplitude command from 0 to 2.
-    ``target`` must lie in [−1, 1]; s stays there (clamped, ṡ zeroed, where the filter would
-    overshoot)."""
+    ``target`` must lie in :data:`STRIDE_RANGE`; s stays there (clamped, ṡ zeroed, where
+    the filter would overshoot)."""
     m00, m01, m10, m11 = critically_damped(rate, dt)
     err = state[..., 0] - target
     slope = state[..., 1]
@@ -150,9 +166,10 @@ def follow_stride(state: FloatArray, target: FloatArray, rate: float, dt: float)
     settled = (np.abs(err) < _SETTLED) & (np.abs(slope) < _SETTLED * rate)
     value = np.where(settled, target, target + err)
     # A target that reverses while s is moving can make the filter overshoot: hold the
-    # bound |s| ≤ 1 exactly.
-    outside = np.abs(value) > 1.0
-    state[..., 0] = np.clip(value, -1.0, 1.0)
+    # bounds exactly.
+    low, high = STRIDE_RANGE
+    outside = (value < low) | (value > high)
+    state[..., 0] = np.clip(value, low, high)
     state[..., 1] = np.where(settled | outside, 0.0, slope)
 
 

@@ -342,7 +342,7 @@ class Locomotion:
 
     @property
     def stride(self) -> FloatArray:
-        """Yaw stride factor s_i per leg of the last step, in [−1, 1] (1: the gait's own
+        """Yaw stride factor s_i per leg of the last step, in [−1, 1.2] (1: the gait's own
         stride; :mod:`controllers.feedback`), (batch, n_legs)."""
         out: FloatArray = self._stride[..., 0].copy()
         return out

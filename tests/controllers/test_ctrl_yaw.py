@@ -11,7 +11,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from controllers.feedback import MAX_STRIDE_CUT, FeedbackGains, leg_signs, stride_factors
+from controllers.feedback import (
+    MAX_STRIDE_CUT,
+    MAX_STRIDE_STRETCH,
+    STRIDE_RANGE,
+    FeedbackGains,
+    leg_signs,
+    stride_factors,
+)
 from controllers.gaits import gaits_for
 from controllers.layout import RobotLayout, hexapod_layout, quadruped_layout
 from controllers.locomotion import Attitude, GaitCommand, Locomotion
@@ -50,17 +57,18 @@ def _walking(robot: str, ky: float, batch: int = 1) -> Locomotion:
 
 @settings(max_examples=200, deadline=None)
 @given(error=st.floats(-math.pi, math.pi), ky=st.floats(0.0, 100.0))
-def test_only_the_legs_on_the_side_to_turn_to_shorten_their_stride(error: float,
-                                                                  ky: float) -> None:
+def test_the_side_to_turn_to_shortens_its_strides_the_other_stretches_once_it_has_stopped(
+        error: float, ky: float) -> None:
     signs = leg_signs(hexapod_layout().legs)
     gains = FeedbackGains(0.0, 0.0, ky)
     s = stride_factors(np.array([error]), gains.yaw_weights(signs, 1))[0]
     left, right = signs[2] < 0, signs[2] > 0  # σ_y = −1 left, +1 right
-    assert np.all(s >= -1.0) and np.all(s <= 1.0)
+    assert np.all(s >= -1.0) and np.all(s <= 1.2)
     inner = right if error > 0 else left  # yaw left of the heading: turn right
     cut = min(ky * abs(error), MAX_STRIDE_CUT)
     assert s[inner] == pytest.approx(1.0 - cut, abs=1e-12)
-    assert np.all(s[~inner] == 1.0)
+    stretch = MAX_STRIDE_STRETCH * min(max(ky * abs(error) - 1.0, 0.0), 1.0)
+    assert s[~inner] == pytest.approx(1.0 + stretch, abs=1e-12)
 
 
 @settings(max_examples=10, deadline=None)
@@ -71,7 +79,8 @@ def test_a_yaw_error_scales_the_strides_of_one_side(robot: str, error: float,
                                                     ky: float) -> None:
     """Through the whole pipeline: row 1 turned by ``error`` from the heading, row 0 on
     course; row 1's thigh oscillation about its offset is row 0's times the stride
-    factor — shortened on the side to turn to, untouched on the other."""
+    factor — shortened on the side to turn to, stretched by at most a fifth on the
+    other once the first has stopped."""
     layout = LAYOUTS[robot]
     loco = _walking(robot, ky, batch=2)
     rows = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, error]])
@@ -86,9 +95,9 @@ def test_a_yaw_error_scales_the_strides_of_one_side(robot: str, error: float,
         ratios.append(np.where(big, swing[1] / np.where(big, swing[0], 1.0), np.nan))
     ratio = np.nanmedian(np.array(ratios), axis=0)
     side = np.array([1.0 if leg.side == "right" else -1.0 for leg in layout.legs])  # σ_y
-    expected = 1.0 - np.clip(side * ky * error, 0.0, MAX_STRIDE_CUT)
+    u = side * ky * error
+    expected = 1.0 - np.clip(u, 0.0, MAX_STRIDE_CUT) + 0.2 * np.clip(-u - 1.0, 0.0, 1.0)
     assert ratio == pytest.approx(expected, abs=1e-6)
-    assert np.all(ratio[side * error < 0] == pytest.approx(1.0, abs=1e-9))
 
 
 _STANDING = Locomotion(LAYOUTS["hexapod"], gaits_for(LAYOUTS["hexapod"]),
@@ -117,7 +126,8 @@ def test_the_yaw_error_wraps_the_short_way(yaw: float, heading: float, turns: in
 
 def test_across_pi_the_robot_turns_the_short_way() -> None:
     """Yaw 3.1 rad against heading −3.1 rad is 0.08 rad to the right (not 6.2 to the
-    left): the left legs shorten a little, the right ones not at all."""
+    left): the left legs shorten a little, the right ones not at all (a turn that small
+    stops no side, so nothing stretches)."""
     loco = _walking("hexapod", 2.0)
     for _ in range(50):  # 1 s: the stride factors settle
         loco.step(0.02, GaitCommand("tripod", heading=-3.1), Attitude(0.0, 0.0, 3.1))
@@ -137,8 +147,9 @@ angles = st.floats(-math.pi, math.pi)
                        min_size=1, max_size=8))
 def test_no_heading_or_yaw_drives_a_thigh_beyond_the_gaits_own_excursion(
         robot: str, ky: float, script: list[tuple[float, float, bool, int]]) -> None:
-    """Whatever the headings, yaw jumps and IMU gaps: every thigh stays within c ± r of
-    the gait (what it does without feedback), and no joint target reaches a limit."""
+    """Whatever the headings, yaw jumps and IMU gaps: every thigh stays within c ± 1.2·r
+    of the gait (a fifth beyond what it does without feedback), and no joint target
+    reaches a limit."""
     layout = LAYOUTS[robot]
     loco = _walking(robot, ky)
     lower, upper = layout.joint_array("lower"), layout.joint_array("upper")
@@ -148,9 +159,24 @@ def test_no_heading_or_yaw_drives_a_thigh_beyond_the_gaits_own_excursion(
             attitude = Attitude(0.0, 0.0, yaw) if imu else None
             out = loco.step(dt, GaitCommand(GAIT[robot], heading=heading), attitude)
             swing = _thigh_signal(layout, out.position) - scale * loco.offset
-            assert np.all(np.abs(swing) <= scale * np.abs(loco.amplitude) + 1e-12)
+            assert np.all(np.abs(swing) <= 1.2 * scale * np.abs(loco.amplitude) + 1e-12)
             assert np.all(out.position > lower) and np.all(out.position < upper)
-            assert np.all(np.abs(loco.stride) <= 1.0)
+            assert np.all(loco.stride >= STRIDE_RANGE[0])
+            assert np.all(loco.stride <= STRIDE_RANGE[1])
+
+
+@pytest.mark.parametrize("robot", sorted(LAYOUTS))
+def test_every_gaits_stretched_thigh_excursion_is_inside_the_joint_limits(robot: str) -> None:
+    """The bound the yaw stride relies on, for every gait the robot can walk: the thigh's
+    c ± 1.2·r (the largest stretch) stays clear of its joint limits."""
+    layout = LAYOUTS[robot]
+    assert STRIDE_RANGE == (-1.0, 1.2)
+    for name, preset in gaits_for(layout).items():
+        for leg in layout.leg_names:
+            joint = layout.joints[layout.joint_names.index(f"{leg}_thigh")]
+            reach = preset.offset + np.array([-1.2, 1.2]) * preset.thigh
+            q = joint.neutral + joint.direction * joint.scale * reach
+            assert joint.lower < q.min() and q.max() < joint.upper, (name, leg, q)
 
 
 @pytest.mark.parametrize("robot", sorted(LAYOUTS))
