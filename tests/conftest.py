@@ -42,14 +42,6 @@ def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
     return cores + 1 if "not slow" in (config.option.markexpr or "") else cores
 
 
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Files with slow tests first. Workers take whole files in collection order (``--dist
-    loadfile``): with the long end-to-end files last, one worker ran the last of them while
-    the other had nothing left; longest first, the suite ends on short files."""
-    slow_files = {item.path for item in items if item.get_closest_marker("slow")}
-    items.sort(key=lambda item: item.path not in slow_files)  # stable: file order kept
-
-
 @contextmanager
 def _host_share(exclusive: bool) -> Iterator[None]:
     """Under pytest-xdist, hold the host shared with the other workers' tests, or with
