@@ -6,12 +6,18 @@ Between parameter changes the whole GD-CPG network (Eq. 1–3) is such a system 
 scaling-and-squaring Padé(13) method of Higham (SIAM J. Matrix Anal. Appl. 26, 2005),
 written here in numpy because ``controllers/`` imports numpy only.
 
-:class:`Stepper` caches one propagator per tick length. A real clock hands the service a
-different dt every tick, so dt on a grid of 1e-5 time units uses its cached propagator
-directly, and any other dt the propagator of the nearest grid point followed by the
-Taylor series of e^{Aδ} over the remainder |δ| ≤ 5e-6, cut where its remainder bound
-(ν|δ|)^{K+1}/(K+1)! (ν the 1-norm of [A, B]) falls below 1e-17. The result depends on dt
-alone, never on what is cached, so a replay of the same dt sequence is bit-exact.
+:class:`Stepper` caches propagators for a grid of tick lengths. A real clock hands the
+service a different dt every tick, so dt on the grid uses its cached propagator directly,
+and any other dt the propagator of the nearest grid point followed by the Taylor series of
+e^{Aδ} over the remainder δ, cut where its remainder bound (ν|δ|)^{K+1}/(K+1)! (ν the
+1-norm of [A, B]) falls below 1e-17. The grid's spacing is twice the largest |δ| a
+12th-order series covers within that bound, 1.4e-3 time units (70 µs at the 0.05 s step)
+for the GD-CPG's rates. It is that coarse because a propagator costs a matrix exponential
+(1.6 ms for the quadruped's network on the development VM, against 0.05 ms for a cached
+step): the loop's jitter spread dt over hundreds of points of the earlier 1e-5-unit grid,
+so nearly every tick computed one, most of the service's CPU time. The cache keeps the
+most recently used propagators. The result depends on dt alone, never on what is cached,
+so a replay of the same dt sequence is bit-exact.
 """
 
 from __future__ import annotations
@@ -32,12 +38,12 @@ _PADE13 = (
 )
 _THETA13 = 5.371920351148152
 
-GRID_PER_UNIT = 100_000
-_MAX_ORDER = 8
+_GRID_ORDER = 12  # the Taylor order whose reach sets the grid (module docstring)
+_MAX_ORDER = _GRID_ORDER
 _TAYLOR_TOL = 1e-17
 _EXPONENTS = np.arange(_MAX_ORDER + 2, dtype=float)
 _INV_FACTORIAL = np.array([1.0 / math.factorial(k) for k in range(_MAX_ORDER + 2)])
-_CACHE_SIZE = 32
+_CACHE_SIZE = 64
 
 
 def rowwise(x: FloatArray, m: FloatArray, out: FloatArray | None = None) -> FloatArray:
@@ -135,7 +141,10 @@ class Stepper:
         norm = float(np.abs(np.concatenate([a, b], axis=1)).sum(axis=0).max())
         # Largest |δ| for which order K leaves a remainder bound ≤ the tolerance.
         self._reach = [(_TAYLOR_TOL * math.factorial(k + 1)) ** (1.0 / (k + 1))
-                       / max(norm, 1e-300) for k in range(1, _MAX_ORDER)]
+                       / max(norm, 1e-300) for k in range(1, _MAX_ORDER + 1)]
+        # Grid points per time unit: no dt is further than the reach of order _GRID_ORDER
+        # from one.
+        self._grid_per_unit = 1.0 / (2.0 * self._reach[_GRID_ORDER - 1])
 
     def derivative(self, u: FloatArray, z: FloatArray) -> FloatArray:
         """ż = a·z + b·u for (batch, d) ``z`` and (batch, m) ``u``."""
@@ -144,26 +153,26 @@ class Stepper:
 
     def advance(self, uz: FloatArray, out: FloatArray, dt: float) -> None:
         """``out`` ← [z(t+dt) | ż(t+dt)] from ``uz`` = [u | z(t)]; dt ≥ 0 finite."""
-        grid = round(dt * GRID_PER_UNIT)
-        base = grid / GRID_PER_UNIT
-        prop = self._props.get(grid)
+        grid = round(dt * self._grid_per_unit)
+        base = grid / self._grid_per_unit
+        prop = self._props.pop(grid, None)
         if prop is None:
-            prop = self._propagator(base, grid)
+            prop = self._propagator(base)
+        self._props[grid] = prop  # now the most recently used
         rowwise(uz, prop, out)
         if dt != base:
             self._taylor(out, dt - base)
 
-    def _propagator(self, base: float, grid: int) -> FloatArray:
-        """[u | z] → [z(t+dt) | ż(t+dt)] for dt = ``base``, as one matrix."""
+    def _propagator(self, base: float) -> FloatArray:
+        """[u | z] → [z(t+dt) | ż(t+dt)] for dt = ``base``, as one matrix; it makes room
+        for itself in the cache (the least recently used one goes)."""
         e, f = discretize(self._a, self._b, base)
-        prop = np.concatenate([
+        if len(self._props) >= _CACHE_SIZE:
+            self._props.pop(next(iter(self._props)))
+        return np.concatenate([
             np.concatenate([f.T, (self._a @ f + self._b).T], axis=1),
             np.concatenate([e.T, (self._a @ e).T], axis=1),
         ])
-        if len(self._props) >= _CACHE_SIZE:
-            self._props.pop(next(iter(self._props)))
-        self._props[grid] = prop
-        return prop
 
     def _taylor(self, buf: FloatArray, delta: float) -> None:
         """Advance ``buf`` = [z | ż] by a small ``delta``: z += Σ δᵏ/k!·A^{k−1}·ż."""

@@ -7,7 +7,11 @@ import pytest
 import scipy.linalg
 from scipy.integrate import solve_ivp
 
+from controllers import exact
 from controllers.exact import Stepper, critically_damped, discretize, expm
+from controllers.gaits import gaits_for
+from controllers.layout import quadruped_layout
+from controllers.locomotion import GaitCommand, Locomotion
 
 
 @pytest.mark.parametrize("scale", [1e-3, 0.1, 1.0, 10.0, 60.0])
@@ -76,3 +80,24 @@ def test_stepper_result_does_not_depend_on_its_cache() -> None:
     warm.advance(uz, scratch, 0.0200037)
     Stepper(a, b).advance(uz, cold, 0.0200037)
     assert np.array_equal(scratch, cold)
+
+
+def test_a_jittering_clock_reuses_its_propagators(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The loop hands the controller the real elapsed time, which jitters by hundreds of µs:
+    a propagator (a matrix exponential, ~30× a cached step) must be computed once per grid
+    point, not once per tick. Here the quadruped's GD-CPG network, 2000 ticks at 250 Hz
+    (0.08 step units) ± 500 µs: it once computed one on almost every tick."""
+    computed = []
+
+    def counted(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        computed.append(dt)
+        return discretize(a, b, dt)
+
+    monkeypatch.setattr(exact, "discretize", counted)
+    layout = quadruped_layout()
+    loco = Locomotion(layout, gaits_for(layout), gait="walk")
+    rng = np.random.default_rng(3)
+    for jitter in rng.uniform(-5e-4, 5e-4, size=2000):
+        loco.step(0.004 + jitter, GaitCommand("walk"), None)
+    # 1 ms of jitter is 0.02 time units of 0.05 s: 15 grid points 1.4e-3 apart.
+    assert 0 < len(computed) <= 20, len(computed)
