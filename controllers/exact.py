@@ -38,8 +38,7 @@ _PADE13 = (
 )
 _THETA13 = 5.371920351148152
 
-_GRID_ORDER = 12  # the Taylor order whose reach sets the grid (module docstring)
-_MAX_ORDER = _GRID_ORDER
+_MAX_ORDER = 12  # the highest Taylor order; its reach sets the grid (module docstring)
 _TAYLOR_TOL = 1e-17
 _EXPONENTS = np.arange(_MAX_ORDER + 2, dtype=float)
 _INV_FACTORIAL = np.array([1.0 / math.factorial(k) for k in range(_MAX_ORDER + 2)])
@@ -142,9 +141,8 @@ class Stepper:
         # Largest |δ| for which order K leaves a remainder bound ≤ the tolerance.
         self._reach = [(_TAYLOR_TOL * math.factorial(k + 1)) ** (1.0 / (k + 1))
                        / max(norm, 1e-300) for k in range(1, _MAX_ORDER + 1)]
-        # Grid points per time unit: no dt is further than the reach of order _GRID_ORDER
-        # from one.
-        self._grid_per_unit = 1.0 / (2.0 * self._reach[_GRID_ORDER - 1])
+        # Grid points per time unit: no dt is further than the reach of _MAX_ORDER from one.
+        self._grid_per_unit = 1.0 / (2.0 * self._reach[-1])
 
     def derivative(self, u: FloatArray, z: FloatArray) -> FloatArray:
         """ż = a·z + b·u for (batch, d) ``z`` and (batch, m) ``u``."""
@@ -158,17 +156,16 @@ class Stepper:
         prop = self._props.pop(grid, None)
         if prop is None:
             prop = self._propagator(base)
+            if len(self._props) >= _CACHE_SIZE:
+                self._props.pop(next(iter(self._props)))  # the least recently used
         self._props[grid] = prop  # now the most recently used
         rowwise(uz, prop, out)
         if dt != base:
             self._taylor(out, dt - base)
 
     def _propagator(self, base: float) -> FloatArray:
-        """[u | z] → [z(t+dt) | ż(t+dt)] for dt = ``base``, as one matrix; it makes room
-        for itself in the cache (the least recently used one goes)."""
+        """[u | z] → [z(t+dt) | ż(t+dt)] for dt = ``base``, as one matrix."""
         e, f = discretize(self._a, self._b, base)
-        if len(self._props) >= _CACHE_SIZE:
-            self._props.pop(next(iter(self._props)))
         return np.concatenate([
             np.concatenate([f.T, (self._a @ f + self._b).T], axis=1),
             np.concatenate([e.T, (self._a @ e).T], axis=1),
