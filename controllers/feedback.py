@@ -34,8 +34,9 @@ side steps in place or backward (its u beyond 1, so the other side's u_i below �
 other side lengthens its strides too, by up to a fifth (s_i = 1.2 at u_i ≤ −2): a turn
 that shortening alone can make no faster. Why: the quadruped's walk skid-steers a long,
 narrow footprint, and with strides only shortened it turned 0.5 rad in 10.45 s, short of
-the 10 s it should; with the stretch it takes 9.42 s (1.1: 9.60 s, 1.25–1.5: 9.43–9.50 s;
-`gaitd bench heading`, MuJoCo twin). The stretch waits for a stopped side because a
+the 10 s it should; with the stretch it takes 9.42 s (`gaitd bench heading`, MuJoCo twin;
+a stretch capped at 1.1 gave 9.60 s, at 1.25–1.5 9.43–9.50 s, measured with the form that
+did not wait, below). The stretch waits for a stopped side because a
 stretch for every small correction (s_i = 1 + 0.2·clip(−u_i, 0, 1)) made the trot, whose
 k_y of 16 saturates at 0.0125 rad of error, roll over on the slope device, and took the
 re-stabilisation after walk → trot from 0.97 s to 6.1 s.
