@@ -35,26 +35,31 @@ class SimRun:
 # How long a joint may stay silent in the tolerant descriptions: a simulator starved of
 # CPU on a loaded machine rides it out (fault policies are tested on their own).
 TOLERANT_SILENCE_S = 20.0
+# The stand-up and rest ramps of the test descriptions: the shipped 2 s each were 4 s of
+# every end-to-end run (ramps are tested on their own).
+TEST_STANDUP_S = 0.5
 
 
 def shipped(robot: str, **changes: Any) -> RobotDescription:
-    """A shipped description; unless ``faults`` is given, one that tolerates a simulator
-    starved of CPU for seconds (fault policies are tested on their own)."""
+    """A shipped description with :data:`TEST_STANDUP_S` ramps; unless ``faults`` is
+    given, one that tolerates a simulator starved of CPU for seconds (fault policies are
+    tested on their own)."""
     changes.setdefault("faults", FaultPolicy(silent_seconds_to_estop=TOLERANT_SILENCE_S))
+    changes.setdefault("standup_seconds", TEST_STANDUP_S)
     return replace(load_description(shipped_description_path(robot)), **changes)
 
 
 def tolerant_copy(robot: str, directory: Path, extra: str = "") -> Path:
-    """A copy of a shipped description file whose fault policy, like :func:`shipped`'s,
-    rides out a CPU-starved simulator (for tests that run the ``gaitd`` command);
-    ``extra`` TOML is appended."""
+    """A copy of a shipped description file with :func:`shipped`'s ramps and fault
+    policy, which rides out a CPU-starved simulator (for tests that run the ``gaitd``
+    command); ``extra`` TOML is appended."""
     text = shipped_description_path(robot).read_text()
-    key = "silent_seconds_to_estop"
-    lines = [
-        f"{key} = {TOLERANT_SILENCE_S}" if line.startswith(key) else line
-        for line in text.splitlines()
-    ]
-    assert f"{key} = {TOLERANT_SILENCE_S}" in lines, f"{robot}.toml has no {key} line"
+    wanted = {"silent_seconds_to_estop": TOLERANT_SILENCE_S, "standup_seconds": TEST_STANDUP_S}
+    lines = text.splitlines()
+    for key, value in wanted.items():
+        at = [i for i, line in enumerate(lines) if line.startswith(f"{key} =")]
+        assert len(at) == 1, f"{robot}.toml has no single {key} line"
+        lines[at[0]] = f"{key} = {value}"
     path = directory / f"{robot}.toml"
     path.write_text("\n".join(lines) + "\n" + extra)
     return path

@@ -53,12 +53,12 @@ def two_hogs() -> Iterator[None]:
 def _fault_mid_walk(
     act: Callable[[SimulatedRobot], object], undo: Callable[[SimulatedRobot], object] | None = None
 ) -> tuple[SimRun, dict[str, Any]]:
-    """Walk the quadruped; 2.5 s in, ``act`` on its simulated robot; note when the e-stop
+    """Walk the quadruped; 1 s in, ``act`` on its simulated robot; note when the e-stop
     came; ``undo`` 0.5 s after it."""
     marks: dict[str, Any] = {}
 
     def during(robot: SimulatedRobot, service: Service) -> None:
-        if service.mode.value == "walk" and service.t > 2.5 and "acted" not in marks:
+        if service.mode.value == "walk" and service.t > 1.0 and "acted" not in marks:
             act(robot)
             marks["acted"] = service.tick
         if service.mode.value == "estop" and "estop" not in marks:
@@ -69,7 +69,7 @@ def _fault_mid_walk(
             marks["undone"] = service.tick
 
     description = shipped("quadruped", faults=FaultPolicy(silent_seconds_to_estop=SILENT_S))
-    run = run_sim(description, duration=5.0, script=walk_when_standing("walk"), during=during)
+    run = run_sim(description, duration=3.5, script=walk_when_standing("walk"), during=during)
     return run, marks
 
 
@@ -156,7 +156,7 @@ def test_a_bus_that_answers_the_others_is_told_from_a_device_side_that_stopped(a
     seen: dict[str, bool] = {}
 
     def during(robot: SimulatedRobot, service: Service) -> None:
-        if service.mode.value == "walk" and service.t > 2.5 and "acted" not in seen:
+        if service.mode.value == "walk" and service.t > 1.0 and "acted" not in seen:
             ACTS[act](robot)
             seen["acted"] = True
         if service.mode.value == "estop" and "lost" not in seen:
@@ -169,7 +169,7 @@ def test_a_bus_that_answers_the_others_is_told_from_a_device_side_that_stopped(a
                 os.kill(_world(robot), signal.SIGCONT)
 
     description = shipped("quadruped", faults=FaultPolicy(silent_seconds_to_estop=SILENT_S))
-    run_sim(description, duration=4.0, script=walk_when_standing("walk"), during=during)
+    run_sim(description, duration=2.5, script=walk_when_standing("walk"), during=during)
     lost = {joint: answered for joint, answered in seen.items() if joint not in ("acted", "lost")}
     if act == "injected silence":
         assert lost == {"RL_knee": True}
@@ -188,14 +188,14 @@ def test_a_killed_device_process_trips_in_time_on_a_loaded_host() -> None:
 
         def script(service: Service) -> None:
             walk(service)
-            if service.mode.value == "walk" and service.t > 2.5 and "acted" not in marks:
+            if service.mode.value == "walk" and service.t > 1.0 and "acted" not in marks:
                 os.kill(_world(robot), signal.SIGKILL)
                 marks["acted"] = service.tick
             if service.mode.value == "estop" and "estop" not in marks:
                 marks["estop"] = service.tick
 
         summary = run_service(
-            robot.description, ServiceLinks(echo_log=False), duration=4.0, script=script,
+            robot.description, ServiceLinks(echo_log=False), duration=2.5, script=script,
             device_pids=robot.device_pids,
         )
     assert "acted" in marks and "estop" in marks, summary.faults

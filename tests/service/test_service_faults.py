@@ -36,13 +36,13 @@ def test_silent_joint_mid_walk_estops_by_the_one_time_rule_and_the_loop_runs_on(
         if "injected" in marks:  # ``now`` is the previous tick's: gaps between collects
             marks["longest_gap"] = max(marks["longest_gap"], service.now - marks["last"])
         marks["last"] = service.now
-        if service.mode.value == "walk" and "injected" not in marks and service.t > 3.0:
+        if service.mode.value == "walk" and "injected" not in marks and service.t > 1.5:
             sim.request("inject", bus=bus, **injection)
             marks["injected"] = service.tick
         if service.mode.value == "estop" and "estop" not in marks:
             marks["estop"] = service.tick
 
-    run = run_sim(description, duration=7.0, script=walk_when_standing(gait), during=during)
+    run = run_sim(description, duration=5.5, script=walk_when_standing(gait), during=during)
     assert "injected" in marks, run.summary.faults
     assert marks["estop"] > marks["injected"]
     [fault] = run.summary.faults
@@ -60,7 +60,7 @@ def test_quiet_imu_turns_feedback_off_and_walking_continues() -> None:
     marks: dict[str, Any] = {}
 
     def during(robot: SimulatedRobot, service: Service) -> None:
-        if service.mode.value == "walk" and "quiet" not in marks and service.t > 3.0:
+        if service.mode.value == "walk" and "quiet" not in marks and service.t > 1.5:
             robot.request("inject", bus="imu", fault="quiet")
             marks["quiet"] = service.t
         if "quiet" in marks and "resumed" not in marks and service.t > marks["quiet"] + 1.0:
@@ -68,7 +68,7 @@ def test_quiet_imu_turns_feedback_off_and_walking_continues() -> None:
             robot.request("inject", bus="imu", fault="resume")
             marks["resumed"] = service.t
 
-    run = run_sim(description, duration=6.0, script=walk_when_standing("tripod"), during=during)
+    run = run_sim(description, duration=4.5, script=walk_when_standing("tripod"), during=during)
     assert marks["mode_while_quiet"] == "walk"
     messages = [m for _, _, m in run.log]
     assert any(m.startswith("imu: no attitude for ") and m.endswith("; feedback off, walking on")
@@ -81,10 +81,10 @@ def test_overrun_burst_raises_a_warning() -> None:
     description = shipped("quadruped")
 
     def during(robot: SimulatedRobot, service: Service) -> None:
-        if 3.0 < service.t < 3.3:
+        if 1.5 < service.t < 1.8:
             time.sleep(2.5 * service.period)  # a tick that overruns its deadline
 
-    run = run_sim(description, duration=5.0, script=walk_when_standing("walk"), during=during)
+    run = run_sim(description, duration=3.5, script=walk_when_standing("walk"), during=during)
     assert run.summary.overruns >= description.faults.overrun_burst
     assert any(level == "warning" and "overruns in the last second" in m for _, level, m in run.log)
 
@@ -99,7 +99,7 @@ def test_a_command_the_controller_refuses_changes_nothing() -> None:
             replies["zero"] = service.command("speed", {"speed": 0.0})
             replies["unchanged"] = service.state() == before
 
-    run = run_sim(description, duration=3.0, script=walk_when_standing("walk"), during=during)
+    run = run_sim(description, duration=1.5, script=walk_when_standing("walk"), during=during)
     ok, _, error = replies["zero"]
     assert not ok and "speed must be in (0, 3.0], got 0.0" in str(error)
     assert replies["unchanged"] and run.summary.faults == []

@@ -56,7 +56,7 @@ def _walk(robot: str, gait: str | None = None) -> SimRun:
     description = shipped(robot)
     if gait is None:
         return _walk(robot, description.default_gait)
-    return run_sim(description, duration=9.0, script=walk_when_standing(gait))
+    return run_sim(description, duration=7.5, script=walk_when_standing(gait))
 
 
 @pytest.mark.parametrize(("robot", "gait"), CASES)

@@ -18,12 +18,11 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import replace
 from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
-from simrun import tolerant_copy
+from simrun import shipped, tolerant_copy
 
 from firmware_host.description.load import load_description, shipped_description_path
 from firmware_host.description.model import FaultPolicy
@@ -52,7 +51,7 @@ def test_gaitd_sim_records_where_the_body_walked(tmp_path: Path) -> None:
     record = tmp_path / "walk.mcap"
     done = subprocess.run(
         [sys.executable, "-m", "firmware_host.cli", "sim", "--config",
-         str(tolerant_copy("hexapod", tmp_path)), "--duration", "7", "--no-network",
+         str(tolerant_copy("hexapod", tmp_path)), "--duration", "5.5", "--no-network",
          "--record", str(record)],
         capture_output=True, text=True, timeout=120, check=False,
     )
@@ -92,14 +91,13 @@ def _push_when_walking(robot: SimulatedRobot, after: float, velocity: float
 @pytest.mark.slow
 def test_a_hard_push_topples_the_physics_quadruped_and_the_summary_says_so(
         tmp_path: Path) -> None:
-    description = replace(load_description(shipped_description_path("quadruped")),
-                          faults=FaultPolicy(silent_seconds_to_estop=4.0))
+    description = shipped("quadruped", faults=FaultPolicy(silent_seconds_to_estop=4.0))
     record = tmp_path / "fall.mcap"
     links = open_links(description, network=False, record=str(record), echo_log=False)
     try:
         with SimulatedRobot(description, plant="mujoco") as robot:
             pushed, script = _push_when_walking(robot, after=1.0, velocity=2.5)
-            summary = run_service(robot.description, links, duration=6.0,
+            summary = run_service(robot.description, links, duration=4.5,
                                   script=script, pose_source=robot.ground_truth)
             travel = Travel(robot.ground_truth.distance, robot.ground_truth.fell)
     finally:
