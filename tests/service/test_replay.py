@@ -35,7 +35,7 @@ def _record(robot: str, path: Path) -> None:
             "--config",
             str(config),
             "--duration",
-            "5",
+            "3.5",
             "--no-network",
             "--record",
             str(path),

@@ -19,7 +19,7 @@ from firmware_host.simulation import SimulatedRobot
 
 def _estop_then_sigterm(inject: bool) -> Any:
     def during(robot: SimulatedRobot, service: Service) -> dict[str, float] | None:
-        if service.mode.value == "walk" and service.t > 2.5 and "estop_t" not in marks:
+        if service.mode.value == "walk" and service.t > 1.0 and "estop_t" not in marks:
             if inject:
                 robot.request("inject", bus="leg2", fault="silent", can_id=3, silent=True)
             else:

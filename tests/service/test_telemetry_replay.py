@@ -96,7 +96,7 @@ def _live(description: RobotDescription, path: Path, opened: list[Received]
         opened.append(Received(endpoint, description.robot_id))
         logging.getLogger("can.interfaces.socketcand").setLevel(logging.ERROR)
         with SimulatedRobot(description) as sim:
-            summary = run_service(sim.description, links, duration=5.0,
+            summary = run_service(sim.description, links, duration=3.5,
                                   script=walk_when_standing())
     finally:
         links.close()
