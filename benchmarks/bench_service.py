@@ -9,7 +9,7 @@ servos in 5.2 ms, so above 142 Hz no position read fits a tick and the lost-join
 e-stops it) is not run; the bench says why.
 
     python benchmarks/bench_service.py            # 60 s per row
-    python benchmarks/bench_service.py --quick    # 2 s per row, each robot at its own rate
+    python benchmarks/bench_service.py --quick    # 2 s per row, 0.5 s ramps, own rates only
     python benchmarks/bench_service.py --rows zenoh --duration 20   # only the +zenoh rows
 """
 
@@ -42,6 +42,7 @@ from firmware_host.service import walk_when_standing
 from firmware_host.simulation import SimulatedRobot
 
 RATES_HZ = (100.0, 250.0, 500.0)
+QUICK_STANDUP_S = 0.5  # --quick's stand-up and rest ramps (the shipped 2 s would be most of a row)
 
 
 def _free_port() -> int:
@@ -76,10 +77,14 @@ def measure_service(
     *,
     record: Path | None = None,
     network: bool = False,
+    standup_s: float | None = None,
 ) -> tuple[LoopSnapshot, str]:
     """One run of the service on ``robot``; ``record`` to an MCAP file, ``network`` with
-    the Zenoh link and every telemetry stream at its default rate."""
+    the Zenoh link and every telemetry stream at its default rate; ``standup_s``: the
+    stand-up and rest ramps (None: the description's)."""
     description = _at(robot, rate_hz)
+    if standup_s is not None:
+        description = replace(description, standup_seconds=standup_s)
     links = open_links(
         description,
         network=network,
@@ -99,7 +104,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--quick", action="store_true",
-        help="2 s per row instead of 60 s, each robot at its own rate only",
+        help="2 s per row instead of 60 s, stand-up and rest in 0.5 s, each robot at its own "
+        "rate only",
     )
     parser.add_argument(
         "--rows",
@@ -109,6 +115,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, help="seconds per row (default 60, quick 2)")
     args = parser.parse_args(argv)
     duration = args.duration or (2.0 if args.quick else 60.0)
+    standup_s = QUICK_STANDUP_S if args.quick else None
     logging.getLogger("can.interfaces.socketcand").setLevel(logging.ERROR)
     def chosen(name: str) -> bool:
         return args.rows is None or args.rows in name
@@ -131,7 +138,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for robot in robots:
         for hz in rates[robot]:
             if chosen(f"{robot} sim"):
-                snapshot, fault = measure_service(robot, hz, duration)
+                snapshot, fault = measure_service(robot, hz, duration, standup_s=standup_s)
                 rows.append((f"{robot} sim", hz, snapshot))
                 faults.append(f"{robot} {hz:g} Hz: faults {fault}")
     with tempfile.TemporaryDirectory() as scratch:
@@ -139,16 +146,20 @@ def main(argv: Sequence[str] | None = None) -> int:
             for hz in record_rates[robot]:
                 if chosen(f"{robot} +record"):
                     snapshot, fault = measure_service(
-                        robot, hz, duration / 2, record=Path(scratch) / f"{robot}{hz:g}.mcap"
+                        robot, hz, duration / 2, record=Path(scratch) / f"{robot}{hz:g}.mcap",
+                        standup_s=standup_s,
                     )
                     rows.append((f"{robot} +record", hz, snapshot))
                     faults.append(f"{robot} {hz:g} Hz recording: faults {fault}")
             if chosen(f"{robot} +zenoh"):
-                snapshot, fault = measure_service(robot, own[robot], duration / 2, network=True)
+                snapshot, fault = measure_service(
+                    robot, own[robot], duration / 2, network=True, standup_s=standup_s
+                )
                 rows.append((f"{robot} +zenoh", own[robot], snapshot))
                 faults.append(f"{robot} {own[robot]:g} Hz telemetry on: faults {fault}")
+    ramps = "the descriptions' ramps" if standup_s is None else f"{standup_s:g} s ramps"
     print(
-        f"gaitd sim loop, {duration:g} s per row (stand-up, walk, walk-down); "
+        f"gaitd sim loop, {duration:g} s per row (stand-up, walk, walk-down; {ramps}); "
         "lateness = wake − deadline"
     )
     print(table(rows))

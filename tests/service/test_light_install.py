@@ -69,12 +69,15 @@ def test_the_light_install_has_neither_mujoco_nor_matplotlib(light: Path) -> Non
     assert imported.returncode == 0, imported.stderr
 
 
-def test_the_service_and_its_tools_work_from_the_light_install(light: Path) -> None:
+def test_the_service_and_its_tools_work_from_the_light_install(
+    light: Path, tmp_path: Path
+) -> None:
     assert _run(light, "gaitd", "run", "--help").returncode == 0
     checked = _run(light, "gaitd", "check-config", str(shipped_description_path("quadruped")))
     assert checked.returncode == 0 and checked.stdout.rstrip().endswith(": OK"), checked.stderr
     # The service on the simulated hexapod: gaitd run's loop, modes, safety and drivers.
-    walked = _run(light, "gaitd", "sim", "--duration", "1", "--no-network")
+    walked = _run(light, "gaitd", "sim", "--config", str(tolerant_copy("hexapod", tmp_path)),
+                  "--duration", "1", "--no-network")
     assert walked.returncode == 0, walked.stderr
     assert "final mode unloaded  faults: none" in walked.stdout + walked.stderr
 
