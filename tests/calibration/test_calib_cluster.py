@@ -73,14 +73,20 @@ def test_local_and_ray_on_one_and_two_workers_give_bit_identical_tunes(tmp_path:
 
 
 def test_a_worker_killed_mid_generation_is_retried_and_changes_nothing() -> None:
-    done = subprocess.run([sys.executable, str(HERE / "ray_kill_run.py")],
-                          capture_output=True, text=True, timeout=240, check=False)
-    assert done.returncode == 0, done.stderr
-    report = json.loads(done.stdout.strip().splitlines()[-1])
+    killed = subprocess.Popen([sys.executable, str(HERE / "ray_kill_run.py")],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:  # the local reference tune meanwhile: the Ray run mostly waits on its cluster
+        local = tune("hexapod", "tripod", generations=3, population=10, episode=3.0, seed=5)
+        out, err = killed.communicate(timeout=240)
+    finally:
+        if killed.poll() is None:
+            killed.kill()
+            killed.communicate()
+    assert killed.returncode == 0, err
+    report = json.loads(out.strip().splitlines()[-1])
     before, after = report["pids_before"], report["pids_after"]
     assert after[0] != before[0] and after[1] == before[1]  # the killed one was restarted
     assert report["generation_1_at"] < report["killed_at"] < report["generation_2_at"]
-    local = tune("hexapod", "tripod", generations=3, population=10, episode=3.0, seed=5)
     assert [list(g.best_x) for g in local.history] == \
         [g["best_x"] for g in report["history"]]
     assert [(g.best, g.mean, g.worst, g.failed) for g in local.history] == \
