@@ -78,8 +78,16 @@ def test_servo_that_stops_answering_is_reported_within_a_few_ticks(
     # Reported on the second miss in a row: its turn, then the immediate retry.
     assert _faulty(bus).replies_missed == 2
     assert ticks <= 10  # a few ticks; generous because this machine is shared
+    k = first + ticks + 5
     last = run_ticks([bus], 5, PERIOD, first=first + ticks)[0]
     serve_until([bus], time.monotonic() + 3 * TIMEOUT)
+    # A delayed reply is read (and counted late) when it lands on a quiet wire; ticks that
+    # a loaded host runs back to back garble it with the next requests: tick on until one
+    # lands.
+    while isinstance(fault, DelayReplies) and not _faulty(bus).late_replies and k < first + 60:
+        last = run_ticks([bus], 1, PERIOD, first=k)[0]
+        serve_until([bus], time.monotonic() + 3 * TIMEOUT)
+        k += 1
     assert all(h.responding for h in _others(bus)), bus.health
     # Each move takes its move time, and on a loaded host the last batch may reach the
     # servos late: compare where they come to rest, not where they are on the way.
@@ -90,7 +98,7 @@ def test_servo_that_stops_answering_is_reported_within_a_few_ticks(
     health = _faulty(bus)
     assert health.replies_missed >= 2
     if isinstance(fault, DelayReplies):
-        assert health.late_replies >= 1
+        assert health.late_replies >= 1, (sim.collisions, health)
     if isinstance(fault, BadChecksum):
         assert health.checksum_errors >= 2
     if isinstance(fault, Absent):

@@ -59,16 +59,30 @@ def test_reply_is_byte_exact_and_arrives_after_its_wire_time(
 def test_move_interpolates_at_the_commanded_time_and_respects_the_speed_limit(
     make_sim: MakeSim, raw_port: RawPort
 ) -> None:
-    sim = make_sim([1])
+    sim = make_sim([1], positions=[0])
     port = raw_port(sim.port)
     servo = sim.servo(1)
     assert not servo.loaded
-    port.write(encode_request(1, LxCommand.MOVE_TIME_WRITE, 1000, 0))  # 500 units "at once"
-    time.sleep(0.1)
-    moved = servo.position_units - 500
+    port.write(encode_request(1, LxCommand.MOVE_TIME_WRITE, 1000, 0))  # 1000 units "at once"
+    deadline = time.monotonic() + 5
+    while not servo.loaded and time.monotonic() < deadline:
+        time.sleep(0.001)
     assert servo.loaded, "a move loads the servo"
-    assert moved == pytest.approx(MAX_SPEED_UNITS_S * 0.1, abs=40)  # ≈ 139 units in 0.1 s
-    time.sleep(0.35)
+    # The sim dates positions by its clock when asked, so the speed between two readings
+    # is judged by the time that passed between them, however late this process runs.
+    before_first = time.monotonic()
+    first = servo.position_units
+    after_first = time.monotonic()
+    time.sleep(0.1)
+    before_second = time.monotonic()
+    second = servo.position_units
+    after_second = time.monotonic()
+    assert first < 1000, "the move jumped instead of running at the speed limit (0.72 s)"
+    assert second - first <= MAX_SPEED_UNITS_S * (after_second - before_first) + 1e-6
+    assert second - first >= min(MAX_SPEED_UNITS_S * (before_second - after_first),
+                                 1000 - first) - 1e-6
+    while servo.position_units < 1000 and time.monotonic() < deadline:
+        time.sleep(0.01)
     assert servo.position_units == pytest.approx(1000)
     assert _values(_ask(port, 1, LxCommand.POS_READ)) == [(1000,)]
     assert servo.angle_rad == pytest.approx((1000 - 500) * 0.24 * 3.141592653589793 / 180)
