@@ -9,6 +9,7 @@ import re
 import signal
 import subprocess
 import sys
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -33,6 +34,22 @@ def _hogs(count: int, cpus: set[int] | None = None) -> list[subprocess.Popen[byt
         if cpus is not None:
             os.sched_setaffinity(hog.pid, cpus)
     return hogs
+
+
+def _spinning(hogs: list[subprocess.Popen[bytes]]) -> list[subprocess.Popen[bytes]]:
+    """``hogs``, once each has spun 50 ms of CPU time (past Python's start-up)."""
+    deadline = time.monotonic() + 10
+    for hog in hogs:
+        while _cpu_seconds(hog.pid) < 0.05:
+            assert time.monotonic() < deadline, "a CPU hog never started spinning"
+            time.sleep(0.01)
+    return hogs
+
+
+def _cpu_seconds(pid: int) -> float:
+    """User and system time of process ``pid`` so far [s]."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def _stop(hogs: list[subprocess.Popen[bytes]]) -> None:
@@ -85,14 +102,15 @@ def _threads(pid: int) -> list[int]:
 @pytest.mark.slow
 @pytest.mark.exclusive
 def test_a_device_the_host_starves_is_reported_as_host_too_busy() -> None:
-    hogs: list[subprocess.Popen[bytes]] = []
+    # The hog spins on CPU 0 before the walk (not started in the tick, which would wait
+    # for its fork and leave the world running through Python's start-up).
+    hogs = _spinning(_hogs(1, {0}))
 
     def starve(robot: SimulatedRobot) -> None:
         # The world's threads run only when CPU 0 has nothing else to do, and it has a hog.
         for tid in _threads(_world(robot)):
             os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))
             os.sched_setaffinity(tid, {0})
-        hogs.extend(_hogs(1, {0}))
 
     def feed(robot: SimulatedRobot) -> None:
         _stop(hogs)
@@ -104,10 +122,18 @@ def test_a_device_the_host_starves_is_reported_as_host_too_busy() -> None:
     finally:
         _stop(hogs)
     assert "acted" in marks and "estop" in marks, (run.summary.faults, run.modes)
-    assert marks["estop"] - marks["acted"] <= BOUND + 3
     fault = run.summary.faults[0]
-    assert re.match(r"[A-Z]{2}_\w+: no reply for [\d.]+ s; host too busy \(", fault), fault
+    found = re.match(r"[A-Z]{2}_\w+: no reply for ([\d.]+) s; host too busy \(", fault)
+    assert found, fault
     assert "a device thread waited" in fault
+    # The rule fired at the first tick after the silence passed its bound...
+    assert SILENT_S <= float(found[1]) <= SILENT_S + 2 / RATE_HZ, fault
+    # ...but the silence began only once the starvation had taken hold. A SCHED_IDLE
+    # thread still gets slivers of CPU 0 beside the hog (CFS weight 3 against 1024), and
+    # the world answered for 6-11 ticks more in 3 of 8 runs (32-37 ticks act to e-stop,
+    # for 26 of silence). So this is bounded loosely; the exact bounds from the act are
+    # the stopped and the killed device's below, whose silence starts at the act.
+    assert marks["estop"] - marks["acted"] <= 2 * BOUND, fault
 
 
 @pytest.mark.slow
