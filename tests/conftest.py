@@ -30,16 +30,16 @@ _LEAK_GRACE_S = 2.0
 
 
 def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
-    """``-n auto``: one worker per core, and one more for the inner loop (``-m "not slow"``).
+    """``-n auto``: one worker more than there are cores.
 
-    An end-to-end test's service and simulated world take about 1.1 cores for the
-    quadruped: on 2 cores, three of them side by side starved (e-stops before the walk,
-    "no reply within 2 s of init") where two passed. The quick tests wait on real time
-    about a third of their run, so a third worker fills that. Measured on 2 cores: the whole
-    suite 964 s in one process, 643 s on 2 workers; `-m "not slow"` 240 s, 144 s on 2
-    workers, 118 s on 3."""
-    cores = os.cpu_count() or 1
-    return cores + 1 if "not slow" in (config.option.markexpr or "") else cores
+    The tests wait on real time for part of their run (an end-to-end test's service
+    sleeps between ticks; the quick tests a third of theirs), so a worker per core leaves
+    the cores idle a quarter of the time. Measured on 2 cores, quiet: the whole suite in
+    529 s on 2 workers (722 s of CPU), 480 s on 3 (781 s); `-m "not slow"` 144 s on 2
+    workers, 118 s on 3. (Three end-to-end tests side by side once starved the simulated
+    devices into e-stops, before the CAN server became one thread and the exact stepper
+    cached its propagators; three runs on 3 workers since found only test bugs.)"""
+    return (os.cpu_count() or 1) + 1
 
 
 @contextmanager
