@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import fcntl
 import os
+import sys
 
 # As the gaitd command does (firmware_host/cli.py): one BLAS thread, set before numpy loads.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -27,6 +28,24 @@ settings.register_profile("gaitd", deadline=None)
 settings.load_profile("gaitd")
 
 _LEAK_GRACE_S = 2.0
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Where PYTHONDONTWRITEBYTECODE forbids bytecode beside the sources (this machine and
+    its CI set it), keep it in ``.pytest_cache/bytecode`` instead, for this process and
+    the processes the tests start. Without it every worker rewrote every test module's
+    asserts (7 s of CPU a worker) and every ``gaitd`` process and simulated world the
+    tests start compiled the project again (0.35 s of CPU each)."""
+    if not sys.dont_write_bytecode or sys.pycache_prefix is not None:
+        return
+    prefix = config.rootpath / ".pytest_cache" / "bytecode"
+    try:
+        prefix.mkdir(parents=True, exist_ok=True)
+    except OSError:  # a read-only checkout: compile every time, as asked
+        return
+    sys.pycache_prefix = os.environ["PYTHONPYCACHEPREFIX"] = str(prefix)
+    sys.dont_write_bytecode = False
+    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
 
 
 def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
