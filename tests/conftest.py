@@ -49,16 +49,16 @@ def pytest_configure(config: pytest.Config) -> None:
 
 
 def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
-    """``-n auto``: one worker more than there are cores.
+    """``-n auto``: one worker per core, and one more for the inner loop (``-m "not slow"``).
 
-    The tests wait on real time for part of their run (an end-to-end test's service
-    sleeps between ticks; the quick tests a third of theirs), so a worker per core leaves
-    the cores idle a quarter of the time. Measured on 2 cores, quiet: the whole suite in
-    529 s on 2 workers (722 s of CPU), 480 s on 3 (781 s); `-m "not slow"` 144 s on 2
-    workers, 118 s on 3. (Three end-to-end tests side by side once starved the simulated
-    devices into e-stops, before the CAN server became one thread and the exact stepper
-    cached its propagators; three runs on 3 workers since found only test bugs.)"""
-    return (os.cpu_count() or 1) + 1
+    The quick tests wait on real time about a third of their run, so a third worker fills
+    that. The whole suite on 2 cores, quiet: 529 s on 2 workers (722 s of CPU), 480-509 s
+    on 3 (781-830 s). On 3 the cores are busy: in two of four runs, timing tests failed
+    that pass on 2; three were test bugs, fixed, and the last (a pty reply read 50 ms
+    late in `test_lx224_turnaround`) is not understood yet. `-m "not slow"`: 144 s on 2
+    workers, 118-120 s on 3."""
+    cores = os.cpu_count() or 1
+    return cores + 1 if "not slow" in (config.option.markexpr or "") else cores
 
 
 @contextmanager

@@ -77,7 +77,7 @@ def _alter_attitude(source: Path, target: Path) -> int:
             data = message.data
             if channel.topic == "/tick":
                 body = json.loads(data)
-                if body["mode"] == "walk" and body["attitude"]["pitch"] is not None:
+                if body["mode"] == "walk" and body["attitude"].get("pitch") is not None:
                     walking_ticks += 1
                     if walking_ticks == 50:
                         body["attitude"]["pitch"] += 0.01
