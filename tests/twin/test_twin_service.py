@@ -9,34 +9,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from simrun import shipped, tolerant_copy
 
 from firmware_host.cli import main
-from firmware_host.description.load import load_description, shipped_description_path
-from firmware_host.description.model import FaultPolicy, RobotDescription
+from firmware_host.description.model import RobotDescription
 from firmware_host.runner import run_service
 from firmware_host.service import Service, walk_when_standing
 from firmware_host.service_io import ServiceLinks
 from firmware_host.simulation import SimulatedRobot
 
-# The stand-up and rest ramps here: the shipped 2 s each would be 4 s of every run.
-STANDUP_S = 0.5
-
-
-def _tolerant_hexapod(directory: Path) -> Path:
-    """The shipped hexapod with short ramps, riding out a simulator starved of CPU on a
-    loaded machine."""
-    text = shipped_description_path("hexapod").read_text()
-    changed = {"silent_seconds_to_estop": 20.0, "standup_seconds": STANDUP_S}
-    lines = [next((f"{key} = {value}" for key, value in changed.items()
-                   if line.startswith(f"{key} =")), line) for line in text.splitlines()]
-    path = directory / "hexapod.toml"
-    path.write_text("\n".join(lines) + "\n")
-    return path
-
 
 @pytest.mark.slow
 def test_gaitd_sim_physics_runs_end_to_end(tmp_path: Path) -> None:
-    config = _tolerant_hexapod(tmp_path)
+    config = tolerant_copy("hexapod", tmp_path)
     done = subprocess.run(
         [sys.executable, "-m", "firmware_host.cli", "sim", "--physics", "--config", str(config),
          "--duration", "4", "--no-network"],
@@ -50,10 +35,7 @@ def test_gaitd_sim_physics_runs_end_to_end(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_the_service_walks_the_twin_forward() -> None:
-    description = replace(load_description(shipped_description_path("hexapod")),
-                          faults=FaultPolicy(silent_seconds_to_estop=20.0),
-                          standup_seconds=STANDUP_S)
-    with SimulatedRobot(description, plant="mujoco") as robot:
+    with SimulatedRobot(shipped("hexapod"), plant="mujoco") as robot:
         summary = run_service(robot.description, ServiceLinks(echo_log=False), duration=8.5,
                               script=walk_when_standing("tripod"))
         history = robot.request("history")
@@ -80,8 +62,6 @@ def test_rough_ground_needs_physics(capsys: pytest.CaptureFixture[str]) -> None:
 def _standing_knee_give(description: RobotDescription, duration: float) -> np.ndarray:
     """Run ``description`` on the physics world without a walk; per knee, the median of
     target − measured over the last ticks it stood."""
-    description = replace(description, faults=FaultPolicy(silent_seconds_to_estop=20.0),
-                          standup_seconds=STANDUP_S)
     knees = [i for i, j in enumerate(description.joints) if j.name.endswith("_knee")]
     give: list[np.ndarray] = []
 
@@ -103,7 +83,7 @@ def test_the_quadrupeds_motors_feel_the_twins_load() -> None:
     """In the physics world each MIT motor is its joint: standing, the driver measures the
     knees below their targets by the give of kp 2000 under 50 kg (not where an unloaded
     motor would settle, on its target)."""
-    settled = _standing_knee_give(load_description(shipped_description_path("quadruped")), 2.5)
+    settled = _standing_knee_give(shipped("quadruped"), 2.5)
     assert np.all(np.abs(settled) > 0.008), settled
 
 
@@ -112,7 +92,7 @@ def test_the_hexapods_servos_report_the_twins_joints() -> None:
     """The servos' own motion is the twin's target; what they report is where the twin's
     joint is. With a soft position loop (kp 4 N·m/rad, a fifth of the LX-224HV's) the
     standing knees sit well below their targets (an unloaded servo reports its target)."""
-    shipped = load_description(shipped_description_path("hexapod"))
-    assert shipped.servo is not None
-    settled = _standing_knee_give(replace(shipped, servo=replace(shipped.servo, kp=4.0)), 4.5)
+    hexapod = shipped("hexapod")
+    assert hexapod.servo is not None
+    settled = _standing_knee_give(replace(hexapod, servo=replace(hexapod.servo, kp=4.0)), 4.5)
     assert np.all(np.abs(settled) > 0.008), settled  # 2 position units; rounding is 0.5
