@@ -28,13 +28,18 @@ StartSim = Callable[..., tuple[subprocess.Popen[str], list[Any]]]
 MakeSim = Callable[..., SimServoBus]
 N_SERVOS = 18
 SLOW_S = 0.002  # extra reply delay of the slow bus's servos
-# The case is a 5 ms hold-up against the 3 ms default reply timeout (it fails the
-# same way: 100 collisions in 100 ticks). Scaled up here because on this loaded machine
-# the pty's own transfer (a kernel worker, not real-time) is at times more than 3 ms
-# late, which looks like a late servo. What matters is that the hold-up exceeds the timeout.
 TIMEOUT_S = 0.05
-HELD_UP_S = 0.06
-PERIOD_S = 0.1
+# The case is a 5 ms hold-up against the 3 ms default reply timeout (it fails the
+# same way: 100 collisions in 100 ticks). Scaled up for the held-up test because a pty's
+# own transfer runs in a kernel worker at normal priority, whatever the priority of the
+# processes at its ends: between two SCHED_FIFO processes it took up to 0.8 ms on an idle
+# host, up to 21 ms beside six CPU hogs, and up to 136 ms (p99.9 60 ms, 60,000
+# transfers) while the suite ran on three workers, where the 50 ms timeout once missed a
+# reply. What matters is that the hold-up exceeds the timeout.
+HELD_UP_TIMEOUT_S = 0.3
+HELD_UP_S = 0.35
+PERIOD_S = 0.5
+HELD_UP_TICKS = 10  # before the fix each tick's batch collided
 
 
 def joints(ids: list[int]) -> list[ServoJoint]:
@@ -76,17 +81,21 @@ def test_a_thread_held_up_before_its_write_never_transmits_into_a_reply(
 
     monkeypatch.setattr(Transport, "write", held_up)
     bus = LX224Bus(
-        info["port"], joints(info["ids"]), echo=False, tick_period=PERIOD_S, reply_timeout=TIMEOUT_S
+        info["port"],
+        joints(info["ids"]),
+        echo=False,
+        tick_period=PERIOD_S,
+        reply_timeout=HELD_UP_TIMEOUT_S,
     )
     try:
-        late = run_ticks(bus, 30, PERIOD_S)
+        late = run_ticks(bus, HELD_UP_TICKS, PERIOD_S)
     finally:
         bus.close()
     (counters,) = stopped_counters(proc)
     stats = bus.stats
     assert counters["collisions"] == 0, (counters, stats)
     assert stats.replies_missed == 0 and stats.late_replies == 0, stats
-    assert stats.replies == stats.reads_sent >= 30, stats
+    assert stats.replies == stats.reads_sent >= HELD_UP_TICKS, stats
     assert stats.batches_superseded <= late, (stats, late)
 
 

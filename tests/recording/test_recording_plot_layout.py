@@ -14,11 +14,12 @@ from typing import Any, ClassVar
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
+from simrun import tolerant_copy
 
 from firmware_host.recording import plot
 from firmware_host.recording.reader import Recording, read_recording
 
-pytestmark = pytest.mark.slow  # the recording is a real `gaitd sim` run (~15 s)
+pytestmark = pytest.mark.slow  # the recording is a real `gaitd sim` run (~7 s)
 
 
 class _KeptFigure(Figure):
@@ -31,8 +32,10 @@ class _KeptFigure(Figure):
 
 @pytest.fixture(scope="module")
 def walked(tmp_path_factory: pytest.TempPathFactory) -> Recording:
-    path = tmp_path_factory.mktemp("plot") / "walk.mcap"
-    done = subprocess.run([sys.executable, "-m", "firmware_host.cli", "sim", "--duration", "3",
+    folder = tmp_path_factory.mktemp("plot")
+    path = folder / "walk.mcap"
+    done = subprocess.run([sys.executable, "-m", "firmware_host.cli", "sim", "--config",
+                           str(tolerant_copy("hexapod", folder)), "--duration", "1.5",
                            "--no-network", "--record", str(path)], capture_output=True,
                           text=True, timeout=180, check=False)
     assert done.returncode == 0, done.stdout + done.stderr  # the summary says what went wrong
