@@ -49,16 +49,14 @@ def pytest_configure(config: pytest.Config) -> None:
 
 
 def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
-    """``-n auto``: one worker per core, and one more for the inner loop (``-m "not slow"``).
+    """``-n auto``: one worker more than there are cores.
 
-    The quick tests wait on real time about a third of their run, so a third worker fills
-    that. The whole suite on 2 cores, quiet: 529 s on 2 workers (722 s of CPU), 480-509 s
-    on 3 (781-830 s). On 3 the cores are busy: in two of four runs, timing tests failed
-    that pass on 2; three were test bugs, fixed, and the last (a pty reply read 50 ms
-    late in `test_lx224_turnaround`) is not understood yet. `-m "not slow"`: 144 s on 2
-    workers, 118-120 s on 3."""
-    cores = os.cpu_count() or 1
-    return cores + 1 if "not slow" in (config.option.markexpr or "") else cores
+    The suite waits on real time (the end-to-end runs walk for seconds), so one worker
+    per core leaves the cores idle: on 2 cores, 397-424 s on 2 workers with 1.2 cores
+    busy on average, 291 s on 3. Three workers load the host enough that a pty's kernel
+    worker is at times 60-136 ms late (``tests/lx224/test_lx224_turnaround.py``), so every
+    test must hold up beside that."""
+    return (os.cpu_count() or 1) + 1
 
 
 @contextmanager

@@ -4,10 +4,14 @@ the numbers from real processes."""
 from __future__ import annotations
 
 import os
+import pty
+import select
 import signal
+import struct
 import subprocess
 import sys
 import time
+import tty
 from collections.abc import Iterator
 
 import pytest
@@ -18,25 +22,34 @@ WINDOW = 0.1
 
 
 @pytest.mark.parametrize(
-    ("lateness", "device_wait", "pressure", "busy"),
+    ("lateness", "device_wait", "pressure", "transfer", "busy"),
     [
-        (0.0, None, None, False),  # nothing known: blame the device
-        (0.05, None, None, True),  # the loop woke half the window late
-        (0.049, None, None, False),
-        (0.06, 0.0, 0.0, True),  # a late loop excuses the device whatever else is known
-        (0.001, 0.6, 1.0, True),  # the device process waited for a CPU most of the window
-        (0.001, 0.5, 0.0, True),
-        (0.001, 0.1, 1.0, False),  # saturated host, but the device was not waiting: its fault
-        (0.001, 0.0, 1.0, False),  # a stopped or killed device process waits for nothing
-        (0.001, None, 0.5, True),  # devices unmeasured: host-wide pressure decides
-        (0.001, None, 0.49, False),
-        (0.001, None, None, False),  # no PSI on this kernel
+        (0.0, None, None, None, False),  # nothing known: blame the device
+        (0.05, None, None, None, True),  # the loop woke half the window late
+        (0.049, None, None, None, False),
+        (0.06, 0.0, 0.0, None, True),  # a late loop excuses the device whatever else is known
+        (0.001, 0.6, 1.0, None, True),  # the device process waited for a CPU most of the window
+        (0.001, 0.5, 0.0, None, True),
+        (0.001, 0.1, 1.0, None, False),  # saturated host, but the device was not waiting: its fault
+        (0.001, 0.0, 1.0, None, False),  # a stopped or killed device process waits for nothing
+        (0.001, None, 0.5, None, True),  # devices unmeasured: host-wide pressure decides
+        (0.001, None, 0.49, None, False),
+        (0.001, None, None, None, False),  # no PSI on this kernel
+        # The kernel worker that carries tty bytes waited: the devices' own threads did not
+        (0.001, 0.0, 1.0, 0.5, True),
+        (0.001, 0.0, 1.0, 0.49, False),
+        (0.001, None, 0.0, 0.9, True),
     ],
 )
 def test_host_too_busy(
-    lateness: float, device_wait: float | None, pressure: float | None, busy: bool
+    lateness: float,
+    device_wait: float | None,
+    pressure: float | None,
+    transfer: float | None,
+    busy: bool,
 ) -> None:
-    assert host_too_busy(HostEvidence(WINDOW, lateness, device_wait, pressure)) is busy
+    evidence = HostEvidence(WINDOW, lateness, device_wait, pressure, transfer)
+    assert host_too_busy(evidence) is busy
 
 
 @pytest.mark.parametrize("window", [0.0, -0.1, float("nan")])
@@ -48,10 +61,10 @@ def test_a_window_that_is_not_positive_is_refused(window: float) -> None:
 
 
 def test_describe_names_every_number_it_has() -> None:
-    text = describe(HostEvidence(WINDOW, 0.0021, 0.81, 0.97))
+    text = describe(HostEvidence(WINDOW, 0.0021, 0.81, 0.97, 0.6))
     assert text == (
         "loop up to 2.1 ms late, a device thread waited 81% of the time for a CPU, "
-        "CPU pressure 97%"
+        "a kernel worker carrying tty bytes waited 60% of the time, CPU pressure 97%"
     )
     assert describe(HostEvidence(WINDOW, 0.0)) == "loop up to 0.0 ms late"
 
@@ -129,3 +142,78 @@ def test_a_device_process_that_is_gone_waited_for_nothing() -> None:
     evidence = load.evidence(time.monotonic())
     load.close()
     assert evidence.device_wait == 0.0
+
+
+def _pty_round_trips(seconds: float, report: int) -> None:
+    """In a SCHED_FIFO child: write a byte to a pty and wait until it can be read back,
+    every 5 ms for ``seconds``; the longest wait [s] goes to the pipe ``report``."""
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(2))
+    master, slave = pty.openpty()
+    tty.setraw(slave)
+    longest = 0.0
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        sent = time.monotonic()
+        os.write(master, b"x")
+        select.select([slave], [], [], 2.0)
+        os.read(slave, 16)
+        longest = max(longest, time.monotonic() - sent)
+        time.sleep(0.005)
+    os.write(report, struct.pack("d", longest))
+
+
+def _real_time_hogs(seconds: float) -> list[int]:
+    """A SCHED_FIFO 1 process spinning on every CPU for ``seconds``, then exiting by
+    itself: everything normally scheduled waits, the kernel's workers included."""
+    pids = []
+    for cpu in range(os.cpu_count() or 1):
+        pid = os.fork()
+        if pid == 0:
+            os.sched_setaffinity(0, {cpu})
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                pass
+            os._exit(0)
+        pids.append(pid)
+    return pids
+
+
+@pytest.mark.exclusive
+@pytest.mark.skipif(
+    os.sched_get_priority_max(os.SCHED_FIFO) < 2 or os.geteuid() != 0,
+    reason="needs SCHED_FIFO (root)",
+)
+@pytest.mark.parametrize("starved", [False, True])
+def test_a_pty_between_real_time_processes_waits_on_a_kernel_worker(starved: bool) -> None:
+    """Both ends of a pty at real-time priority, yet its bytes arrive only once a kernel
+    worker at normal priority has run: starve the normal processes and the transfer waits
+    for all of it. HostLoad sees that worker wait (``gaitd sim`` blamed servos for it)."""
+    window = 0.4
+    load = HostLoad(window)
+    read_end, write_end = os.pipe()
+    trips = os.fork()
+    if trips == 0:
+        try:
+            _pty_round_trips(window + 0.3, write_end)
+        finally:
+            os._exit(0)
+    os.close(write_end)
+    time.sleep(0.1)  # the round trips under way
+    start = time.monotonic()
+    load.sample(start, 0.0)
+    for pid in _real_time_hogs(window) if starved else []:
+        os.waitpid(pid, 0)
+    time.sleep(max(0.0, start + window + 0.01 - time.monotonic()))
+    evidence = load.evidence(time.monotonic())
+    load.close()
+    os.waitpid(trips, 0)
+    with os.fdopen(read_end, "rb") as report:
+        (longest,) = struct.unpack("d", report.read())
+    assert evidence.transfer_wait is not None
+    if starved:
+        assert longest > window / 2, longest
+        assert evidence.transfer_wait >= 0.5 and host_too_busy(evidence), evidence
+    else:
+        assert longest < window / 4, longest
+        assert evidence.transfer_wait < 0.5 and not host_too_busy(evidence), evidence
