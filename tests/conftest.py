@@ -13,7 +13,7 @@ import tempfile
 import threading
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 import can
@@ -88,13 +88,43 @@ def _host_share(exclusive: bool) -> Iterator[None]:
                 fcntl.flock(gate, fcntl.LOCK_UN)
 
 
+class _HostShare:
+    """The share of the host this worker holds, kept from one exclusive test to the next
+    exclusive one: each fresh wait for the other workers' running tests to end left two
+    workers idle for up to 9 s."""
+
+    def __init__(self) -> None:
+        self._stack = ExitStack()
+        self._held = False
+
+    def take(self, exclusive: bool) -> None:
+        if not self._held:
+            self._stack.enter_context(_host_share(exclusive))
+            self._held = True
+
+    def release(self) -> None:
+        self._stack.close()
+        self._held = False
+
+
+_SHARE = _HostShare()
+
+
+def _exclusive(item: pytest.Item | None) -> bool:
+    return item is not None and item.get_closest_marker("exclusive") is not None
+
+
 @pytest.hookimpl(hookwrapper=True, tryfirst=True)
-def pytest_runtest_protocol(item: pytest.Item) -> Iterator[None]:
+def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None) -> Iterator[None]:
     """Outermost around each test (its fixtures and pytest-timeout's clock inside): a test
     that loads the host on purpose, or times itself against a load it sets, waits for the
-    host to itself instead of failing for the other workers' load."""
-    with _host_share(exclusive=item.get_closest_marker("exclusive") is not None):
+    host to itself instead of failing for the other workers' load (:class:`_HostShare`)."""
+    _SHARE.take(_exclusive(item))
+    try:
         yield
+    finally:
+        if not (_exclusive(item) and _exclusive(nextitem)):
+            _SHARE.release()
 
 
 def _tracked_fds() -> set[str]:

@@ -166,6 +166,35 @@ def test_an_injected_silence_trips_in_time_on_a_loaded_host() -> None:
     assert re.fullmatch(r"RL_knee: no reply for [\d.]+ s", fault), fault
 
 
+
+@pytest.mark.slow
+@pytest.mark.exclusive
+@pytest.mark.usefixtures("two_hogs")
+def test_a_killed_device_process_trips_in_time_on_a_loaded_host() -> None:
+    marks: dict[str, int] = {}
+    description = shipped("quadruped", faults=FaultPolicy(silent_seconds_to_estop=SILENT_S))
+    with SimulatedRobot(description) as robot:
+        walk = walk_when_standing("walk")
+
+        def script(service: Service) -> None:
+            walk(service)
+            if service.mode.value == "walk" and service.t > 1.0 and "acted" not in marks:
+                os.kill(_world(robot), signal.SIGKILL)
+                marks["acted"] = service.tick
+            if service.mode.value == "estop" and "estop" not in marks:
+                marks["estop"] = service.tick
+
+        summary = run_service(
+            robot.description, ServiceLinks(echo_log=False), duration=2.5, script=script,
+            device_pids=robot.device_pids,
+        )
+    assert "acted" in marks and "estop" in marks, summary.faults
+    assert marks["estop"] - marks["acted"] <= BOUND + 3
+    (fault,) = summary.faults
+    assert re.match(r"[A-Z]{2}_\w+: ", fault) and "host too busy" not in fault, fault
+    assert summary.final_mode == "estop"
+
+
 ACTS = {
     "injected silence": lambda robot: robot.request(
         "inject", bus="leg2", fault="silent", can_id=3, silent=True
@@ -201,31 +230,3 @@ def test_a_bus_that_answers_the_others_is_told_from_a_device_side_that_stopped(a
         assert lost == {"RL_knee": True}
     else:
         assert lost and not any(lost.values()), lost
-
-
-@pytest.mark.slow
-@pytest.mark.exclusive
-@pytest.mark.usefixtures("two_hogs")
-def test_a_killed_device_process_trips_in_time_on_a_loaded_host() -> None:
-    marks: dict[str, int] = {}
-    description = shipped("quadruped", faults=FaultPolicy(silent_seconds_to_estop=SILENT_S))
-    with SimulatedRobot(description) as robot:
-        walk = walk_when_standing("walk")
-
-        def script(service: Service) -> None:
-            walk(service)
-            if service.mode.value == "walk" and service.t > 1.0 and "acted" not in marks:
-                os.kill(_world(robot), signal.SIGKILL)
-                marks["acted"] = service.tick
-            if service.mode.value == "estop" and "estop" not in marks:
-                marks["estop"] = service.tick
-
-        summary = run_service(
-            robot.description, ServiceLinks(echo_log=False), duration=2.5, script=script,
-            device_pids=robot.device_pids,
-        )
-    assert "acted" in marks and "estop" in marks, summary.faults
-    assert marks["estop"] - marks["acted"] <= BOUND + 3
-    (fault,) = summary.faults
-    assert re.match(r"[A-Z]{2}_\w+: ", fault) and "host too busy" not in fault, fault
-    assert summary.final_mode == "estop"

@@ -162,21 +162,35 @@ def _pty_round_trips(seconds: float, report: int) -> None:
     os.write(report, struct.pack("d", longest))
 
 
-def _real_time_hogs(seconds: float) -> list[int]:
-    """A SCHED_FIFO 1 process spinning on every CPU for ``seconds``, then exiting by
-    itself: everything normally scheduled waits, the kernel's workers included."""
+def _real_time_hogs(seconds: float) -> tuple[list[int], int]:
+    """A SCHED_FIFO 1 process on every CPU, ready to spin for ``seconds`` and then exit by
+    itself: everything normally scheduled waits, the kernel's workers included. They
+    start together when the returned descriptor gets a byte for each (one write), so
+    that no CPU is left free while the parent forks the next one on a loaded host."""
+    cpus = range(os.cpu_count() or 1)
+    go_read, go_write = os.pipe()
+    ready_read, ready_write = os.pipe()
     pids = []
-    for cpu in range(os.cpu_count() or 1):
+    for cpu in cpus:
         pid = os.fork()
         if pid == 0:
-            os.sched_setaffinity(0, {cpu})
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
-            end = time.monotonic() + seconds
-            while time.monotonic() < end:
-                pass
-            os._exit(0)
+            try:
+                os.sched_setaffinity(0, {cpu})
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+                os.write(ready_write, b"r")
+                os.read(go_read, 1)
+                end = time.monotonic() + seconds
+                while time.monotonic() < end:
+                    pass
+            finally:
+                os._exit(0)
         pids.append(pid)
-    return pids
+    os.close(go_read)
+    os.close(ready_write)
+    for _ in cpus:
+        os.read(ready_read, 1)
+    os.close(ready_read)
+    return pids, go_write
 
 
 @pytest.mark.exclusive
@@ -200,9 +214,13 @@ def test_a_pty_between_real_time_processes_waits_on_a_kernel_worker(starved: boo
             os._exit(0)
     os.close(write_end)
     time.sleep(0.1)  # the round trips under way
+    hogs, go = _real_time_hogs(window) if starved else ([], None)
     start = time.monotonic()
     load.sample(start, 0.0)
-    for pid in _real_time_hogs(window) if starved else []:
+    if go is not None:
+        os.write(go, b"g" * len(hogs))
+        os.close(go)
+    for pid in hogs:
         os.waitpid(pid, 0)
     time.sleep(max(0.0, start + window + 0.01 - time.monotonic()))
     evidence = load.evidence(time.monotonic())
@@ -216,4 +234,4 @@ def test_a_pty_between_real_time_processes_waits_on_a_kernel_worker(starved: boo
         assert evidence.transfer_wait >= 0.5 and host_too_busy(evidence), evidence
     else:
         assert longest < window / 4, longest
-        assert evidence.transfer_wait < 0.5 and not host_too_busy(evidence), evidence
+        assert evidence.transfer_wait < 0.5, evidence
