@@ -107,8 +107,10 @@ def test_a_hard_push_topples_the_physics_quadruped_and_the_summary_says_so(
     print_summary(summary, line, travel=travel)
     assert line.getvalue().rstrip().endswith("fell yes"), line.getvalue()
     tf = _tf(record)
-    assert max(_tilt(m["rotation"]) for m in tf) > math.radians(60.0)
-    assert max(abs(m["translation"]["y"]) for m in tf) > 0.3  # it went sideways
+    tilt = max(_tilt(m["rotation"]) for m in tf)
+    sideways = max(abs(m["translation"]["y"]) for m in tf)
+    assert tilt > math.radians(60.0), (tilt, line.getvalue(), summary.faults)
+    assert sideways > 0.3, (sideways, line.getvalue(), summary.faults)  # it went sideways
 
 
 def test_a_world_the_host_stops_reports_the_stall_and_the_summary_names_it() -> None:
