@@ -131,7 +131,6 @@ class HostLoad:
         window_s: float,
         device_pids: Sequence[int] = (),
         pressure_path: str = PRESSURE_PATH,
-        kernel_threads_path: str = KERNEL_THREADS_PATH,
     ) -> None:
         if not window_s > 0:
             raise ValueError(f"window_s must be positive, got {window_s!r}")
@@ -145,7 +144,7 @@ class HostLoad:
                     fds = _open_thread(task)
                     if fds is not None:
                         self._thread_fds[int(task.name)] = fds
-        self._kernel_threads_fd = _open_or_none(kernel_threads_path)
+        self._kernel_threads_fd = _open_or_none(KERNEL_THREADS_PATH)
         self._worker_fds: dict[int, tuple[int, int]] = {}  # kworker/u* pid -> schedstat, stat
         self._kernel_pids: set[int] = set()  # kthreadd's children already looked at
         self._lateness: deque[tuple[float, float]] = deque()

@@ -166,7 +166,6 @@ def test_an_injected_silence_trips_in_time_on_a_loaded_host() -> None:
     assert re.fullmatch(r"RL_knee: no reply for [\d.]+ s", fault), fault
 
 
-
 @pytest.mark.slow
 @pytest.mark.exclusive
 @pytest.mark.usefixtures("two_hogs")
