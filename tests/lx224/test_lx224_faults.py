@@ -78,16 +78,21 @@ def test_servo_that_stops_answering_is_reported_within_a_few_ticks(
     # Reported on the second miss in a row: its turn, then the immediate retry.
     assert _faulty(bus).replies_missed == 2
     assert ticks <= 10  # a few ticks; generous because this machine is shared
+    run_ticks([bus], 5, PERIOD, first=first + ticks)
+    # A delayed reply is read (and counted late) when it lands on a quiet wire. Ticks that
+    # a loaded host runs back to back send into it: the reply is garbled and so is what the
+    # others hear of that batch. Tick on, with a quiet wire after each tick, until a batch
+    # went out clean (and, for a delayed servo, a late reply has landed).
     k = first + ticks + 5
-    last = run_ticks([bus], 5, PERIOD, first=first + ticks)[0]
-    serve_until([bus], time.monotonic() + 3 * TIMEOUT)
-    # A delayed reply is read (and counted late) when it lands on a quiet wire; ticks that
-    # a loaded host runs back to back garble it with the next requests: tick on until one
-    # lands.
-    while isinstance(fault, DelayReplies) and not _faulty(bus).late_replies and k < first + 60:
+    while True:
+        collisions = sim.collisions
         last = run_ticks([bus], 1, PERIOD, first=k)[0]
         serve_until([bus], time.monotonic() + 3 * TIMEOUT)
         k += 1
+        clean = sim.collisions == collisions
+        if clean and (_faulty(bus).late_replies or not isinstance(fault, DelayReplies)):
+            break
+        assert k < first + 60, f"no clean batch in 50 ticks: {sim.collisions} collisions"
     assert all(h.responding for h in _others(bus)), bus.health
     # Each move takes its move time, and on a loaded host the last batch may reach the
     # servos late: compare where they come to rest, not where they are on the way.
