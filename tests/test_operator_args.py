@@ -112,8 +112,14 @@ def test_python_can_warnings_do_not_reach_stderr(tmp_path: Path) -> None:
               '[buses.leg0.options]\nhost = "127.0.0.1"\nport = 9\n')
     path = tmp_path / "q.toml"
     path.write_text(text.replace(old, closed, 1))
+    # A port of its own and no recording: the shipped 7447 may be a `gaitd sim` running
+    # beside the tests (it was, and this failed on "Address already in use").
+    with socket.socket() as free:
+        free.bind(("127.0.0.1", 0))
+        listen = f"tcp/127.0.0.1:{free.getsockname()[1]}"
     result = subprocess.run(
-        [sys.executable, "-m", "firmware_host.cli", "run", "--config", str(path)],
+        [sys.executable, "-m", "firmware_host.cli", "run", "--config", str(path),
+         "--listen", listen, "--no-record"],
         capture_output=True, text=True, timeout=90, check=False,
     )
     assert result.returncode == 1
