@@ -20,8 +20,9 @@ The evidence, each over the silence window (the span the device was quiet):
   the reader only once such a worker has run, and it runs at normal priority whatever the
   priority of the two ends: with the suite on three workers of two cores, a pty between
   two SCHED_FIFO processes was up to 136 ms late, and ``gaitd sim`` blamed three servos
-  for 0.207 s of silence that no device thread had waited through. Workers the kernel
-  starts during the window are not counted (they have no reading from its start).
+  for 0.207 s of silence that no device thread had waited through. Under such load the
+  kernel starts new workers every few minutes; one that is first listed after the
+  window's first reading started within the window, so all of its wait counts.
 * **CPU pressure** — ``/proc/pressure/cpu`` "some": the share of the window in which
   some task waited for a CPU. It is host-wide, so it is high on any oversubscribed
   machine, the device's fault or not (on the 2-core machine shared by seven test runs it
@@ -179,7 +180,9 @@ class HostLoad:
             wait = _most_waited([r.t for r in readings], [r.threads for r in readings])
         transfer = None
         if span > 0 and self._kernel_threads_fd is not None:
-            transfer = _most_waited([r.t for r in readings], [r.workers for r in readings])
+            transfer = _most_waited(
+                [r.t for r in readings], [r.workers for r in readings], born_within=True
+            )
         return HostEvidence(self.window_s, lateness, wait, pressure, transfer)
 
     def close(self) -> None:
@@ -234,16 +237,25 @@ def _read_threads(fds: dict[int, tuple[int, int]]) -> dict[int, _Thread]:
     return threads
 
 
-def _most_waited(times: Sequence[float], readings: Sequence[dict[int, _Thread]]) -> float:
-    """The largest :func:`_wait_share` among the threads of the first reading."""
-    return max((_wait_share(tid, times, readings) for tid in readings[0]), default=0.0)
+def _most_waited(
+    times: Sequence[float], readings: Sequence[dict[int, _Thread]], born_within: bool = False
+) -> float:
+    """The largest :func:`_wait_share` among the threads of the first reading; with
+    ``born_within`` also among those that appear later, which started within the span
+    (kernel workers: every reading lists all of them)."""
+    tids = set().union(*readings) if born_within else readings[0].keys()
+    return max((_wait_share(tid, times, readings) for tid in tids), default=0.0)
+
+
+_UNBORN = _Thread(0, 0, False)
 
 
 def _wait_share(tid: int, times: Sequence[float], readings: Sequence[dict[int, _Thread]]) -> float:
     """Share of the span of ``readings`` (taken at ``times``) that thread ``tid`` waited
     for a CPU: the waits the kernel booked, plus the one under way (module docstring). A
-    thread that is gone (a killed device) waited for nothing."""
-    first, last = readings[0][tid], readings[-1].get(tid)
+    thread that is gone (a killed device) waited for nothing; one missing from the first
+    reading is counted from zero."""
+    first, last = readings[0].get(tid, _UNBORN), readings[-1].get(tid)
     span = times[-1] - times[0]
     if last is None:
         return 0.0

@@ -3,6 +3,7 @@ the numbers from real processes."""
 
 from __future__ import annotations
 
+import ctypes
 import os
 import pty
 import select
@@ -13,9 +14,11 @@ import sys
 import time
 import tty
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
+from firmware_host import hostload
 from firmware_host.hostload import HostEvidence, HostLoad, describe, host_too_busy
 
 WINDOW = 0.1
@@ -235,3 +238,57 @@ def test_a_pty_between_real_time_processes_waits_on_a_kernel_worker(starved: boo
     else:
         assert longest < window / 4, longest
         assert evidence.transfer_wait < 0.5, evidence
+
+
+def _spinner_named(name: bytes) -> int:
+    """A forked, normally scheduled process that spins under ``name`` (as the kernel names
+    its workers); returned once renamed."""
+    ready_read, ready_write = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        try:
+            ctypes.CDLL(None).prctl(15, name, 0, 0, 0)  # PR_SET_NAME
+            os.write(ready_write, b"r")
+            while True:
+                pass
+        finally:
+            os._exit(0)
+    os.close(ready_write)
+    os.read(ready_read, 1)
+    os.close(ready_read)
+    return pid
+
+
+@pytest.mark.exclusive
+@pytest.mark.skipif(
+    os.sched_get_priority_max(os.SCHED_FIFO) < 1 or os.geteuid() != 0,
+    reason="needs SCHED_FIFO (root)",
+)
+def test_a_kernel_worker_started_within_the_window_counts_all_its_wait(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The kernel starts workers as it needs them (every few minutes while the suite runs
+    on three workers): one first listed after the window's first reading started within
+    the window, so its whole wait counts. Here the "worker" is a process of that name,
+    listed where kthreadd's children are read, and starved by real-time hogs."""
+    listing = tmp_path / "children"
+    listing.write_text("")
+    monkeypatch.setattr(hostload, "KERNEL_THREADS_PATH", str(listing))
+    window = 0.4
+    load = HostLoad(window)
+    load.sample(time.monotonic(), 0.0)
+    worker = _spinner_named(b"kworker/u99:0")
+    try:
+        listing.write_text(f"{worker}\n")
+        hogs, go = _real_time_hogs(window)
+        os.write(go, b"g" * len(hogs))
+        os.close(go)
+        for pid in hogs:
+            os.waitpid(pid, 0)
+        time.sleep(0.05)  # the worker runs again, and the kernel books the wait it ended
+        evidence = load.evidence(time.monotonic())
+    finally:
+        load.close()
+        os.kill(worker, signal.SIGKILL)
+        os.waitpid(worker, 0)
+    assert evidence.transfer_wait is not None and evidence.transfer_wait >= 0.5, evidence
