@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from loopback import free_endpoint
 
 from firmware_host.cli import main
 from firmware_host.description.load import shipped_description_path
@@ -114,12 +115,9 @@ def test_python_can_warnings_do_not_reach_stderr(tmp_path: Path) -> None:
     path.write_text(text.replace(old, closed, 1))
     # A port of its own and no recording: the shipped 7447 may be a `gaitd sim` running
     # beside the tests (it was, and this failed on "Address already in use").
-    with socket.socket() as free:
-        free.bind(("127.0.0.1", 0))
-        listen = f"tcp/127.0.0.1:{free.getsockname()[1]}"
     result = subprocess.run(
         [sys.executable, "-m", "firmware_host.cli", "run", "--config", str(path),
-         "--listen", listen, "--no-record"],
+         "--listen", free_endpoint(), "--no-record"],
         capture_output=True, text=True, timeout=90, check=False,
     )
     assert result.returncode == 1

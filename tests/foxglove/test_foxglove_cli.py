@@ -3,18 +3,12 @@ before anything is served (issue 14)."""
 
 from __future__ import annotations
 
-import socket
 from pathlib import Path
 
 from cliprobe import modules_after
+from loopback import free_endpoint
 
 from firmware_host.description.load import shipped_description_path
-
-
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
 
 
 def run(argv: list[str], blocked: tuple[str, ...] = ()) -> tuple[int, str, bool]:
@@ -25,7 +19,7 @@ def run(argv: list[str], blocked: tuple[str, ...] = ()) -> tuple[int, str, bool]
 
 
 def nobody() -> list[str]:
-    return ["--connect", f"tcp/127.0.0.1:{free_port()}", "--timeout", "0.5"]
+    return ["--connect", free_endpoint(), "--timeout", "0.5"]
 
 
 def test_help_does_not_load_foxglove_sdk() -> None:

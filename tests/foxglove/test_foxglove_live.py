@@ -15,7 +15,6 @@ from __future__ import annotations
 import json
 import re
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -28,6 +27,7 @@ from pathlib import Path
 import jsonschema
 import pytest
 from fgclient import Received, Viewer, dial
+from loopback import free_endpoint
 
 from firmware_host.description.load import load_description, shipped_description_path
 from firmware_host.description.urdf import urdf_xml
@@ -39,12 +39,6 @@ pytestmark = pytest.mark.slow  # end-to-end: a walking simulator, a restart
 WINDOW_S = 4.0
 STREAM_HZ = DEFAULT_TELEMETRY_HZ["joints"]  # joints, imu and cpg: the shipped rate
 TOLERANT = "silent_seconds_to_estop = 20.0"  # a CPU-starved simulator rides it out
-
-
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
 
 
 def gaitd(*argv: str) -> subprocess.Popen[str]:
@@ -92,7 +86,7 @@ class Rig:
 
     def __init__(self, config: Path) -> None:
         self.config = config
-        self.endpoint = f"tcp/127.0.0.1:{free_port()}"
+        self.endpoint = free_endpoint()
         self.sim = self.start_sim()
         wait_for(self.sim, "mode stand -> walk", 90)
         self.view = gaitd("foxglove", "--connect", self.endpoint, "--port", "0",

@@ -7,7 +7,8 @@ from typing import Any
 
 import pytest
 import zenoh
-from linkrig import BareLink, TestRobot, free_port
+from linkrig import BareLink, TestRobot
+from loopback import free_port
 
 from firmware_host.link import OperatorConfig, OperatorLink
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import socket
 import threading
 import time
 from collections.abc import Mapping
@@ -17,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import zenoh
+from loopback import free_port
 
 from firmware_host.link import (
     CommandSpec,
@@ -33,14 +33,6 @@ LEGS = ("FL", "ML", "RL", "FR", "MR", "RR")
 RATE_HZ = 250.0
 IN_ESTOP_ALLOWED = frozenset({"clear", "status", "estop", "renew"})
 MODE_OF = {"walk": "walk", "stand": "stand", "stop": "stand", "rest": "rest", "estop": "estop"}
-
-
-def free_port() -> int:
-    """A loopback TCP port nobody listens on right now."""
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        port: int = sock.getsockname()[1]
-        return port
 
 
 def endpoint(port: int, proto: str = "tcp") -> str:

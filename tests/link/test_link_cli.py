@@ -8,7 +8,8 @@ import subprocess
 import sys
 
 import pytest
-from linkrig import TestRobot, free_port
+from linkrig import TestRobot
+from loopback import free_port
 
 from firmware_host.cli import main
 from firmware_host.link import RobotView

@@ -7,7 +7,8 @@ import time
 from collections.abc import Callable
 
 import pytest
-from linkrig import SPEC, TestRobot, free_port
+from linkrig import SPEC, TestRobot
+from loopback import free_port
 
 from firmware_host.cli import main
 from firmware_host.link import LinkConfig, LinkOpenError, OperatorLink, RobotLink, RobotView

@@ -14,7 +14,8 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from linkrig import TestRobot, endpoint, free_port
+from linkrig import TestRobot, endpoint
+from loopback import free_port
 
 from firmware_host.link import (
     CommandTimeoutError,

@@ -7,7 +7,8 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
-from linkrig import TestRobot, free_port
+from linkrig import TestRobot
+from loopback import free_port
 
 from firmware_host.link import OperatorLink, RobotView
 from firmware_host.verbs.watch import Watched, render

@@ -4,24 +4,18 @@ from __future__ import annotations
 
 import json
 import signal
-import socket
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pytest
+from loopback import free_endpoint
 from simrun import pointed_at_sim, tolerant_copy
 
 from firmware_host.description.load import load_description
 from firmware_host.recording.reader import RecordingError, read_recording
 from firmware_host.simulation import SimulatedRobot
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _torn_recording(path: Path) -> None:
@@ -64,7 +58,7 @@ def test_gaitd_run_stands_walks_records_and_walks_down_on_sigterm(tmp_path: Path
         read_recording(torn)
     with SimulatedRobot(load_description(config)) as robot:
         config.write_text(pointed_at_sim(config.read_text(), robot.endpoints))
-        endpoint = f"tcp/127.0.0.1:{_free_port()}"
+        endpoint = free_endpoint()
         proc = subprocess.Popen(
             [
                 sys.executable,
@@ -145,7 +139,7 @@ def test_gaitd_run_with_an_absent_port_fails_clearly(tmp_path: Path) -> None:
             str(config),
             "--no-record",
             "--listen",
-            f"tcp/127.0.0.1:{_free_port()}",
+            free_endpoint(),
         ],
         capture_output=True,
         text=True,

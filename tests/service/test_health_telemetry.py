@@ -4,12 +4,12 @@ simulated servos and motors over their real transports."""
 
 from __future__ import annotations
 
-import socket
 import threading
 import time
 from pathlib import Path
 
 import pytest
+from loopback import free_endpoint
 from simrun import shipped
 
 from firmware_host.link import LinkOverrides, OperatorConfig, OperatorLink
@@ -19,16 +19,10 @@ from firmware_host.simulation import SimulatedRobot
 pytestmark = pytest.mark.slow  # a simulated robot stands up and walks down (~10 s)
 
 
-def _free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
-
-
 @pytest.mark.parametrize("robot", ["hexapod", "quadruped"])
 def test_every_joint_has_its_health_on_the_link(robot: str, tmp_path: Path) -> None:
     description = shipped(robot)
-    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    endpoint = free_endpoint()
     links = open_links(description, network=True, overrides=LinkOverrides(listen=(endpoint,)),
                        echo_log=False)
     seen: list[dict[str, object]] = []

@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pytest
+from loopback import free_endpoint
 from simrun import pointed_at_sim, tolerant_copy
 
 from firmware_host.description.load import load_description, shipped_description_path
@@ -88,9 +88,7 @@ def test_gaitd_run_from_the_light_install_walks_a_robot_and_walks_it_down(
     """The robot's program, installed as on the robot, on a description whose ports are a
     simulated hexapod's; the light install's `gaitd cmd` walks it, SIGTERM walks it down."""
     config = tolerant_copy("hexapod", tmp_path)
-    with socket.socket() as free:
-        free.bind(("127.0.0.1", 0))
-        endpoint = f"tcp/127.0.0.1:{free.getsockname()[1]}"
+    endpoint = free_endpoint()
     with SimulatedRobot(load_description(config)) as robot:
         config.write_text(pointed_at_sim(config.read_text(), robot.endpoints))
         service = subprocess.Popen(

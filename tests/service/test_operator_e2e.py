@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -12,21 +11,16 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from loopback import free_endpoint
 from simrun import tolerant_copy
 
 pytestmark = pytest.mark.slow  # end-to-end: real processes, seconds of walking
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 class RunningSim:
     def __init__(self, config: Path, robot_id: str) -> None:
         self.robot_id = robot_id
-        self.endpoint = f"tcp/127.0.0.1:{_free_port()}"
+        self.endpoint = free_endpoint()
         self.proc = subprocess.Popen(
             [
                 sys.executable,

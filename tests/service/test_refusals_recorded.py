@@ -7,11 +7,11 @@ MCAP recording; an operator in another thread sends one good command and three b
 
 from __future__ import annotations
 
-import socket
 import threading
 from pathlib import Path
 
 import pytest
+from loopback import free_endpoint
 from simrun import shipped
 
 from firmware_host.link import LinkOverrides, OperatorConfig, OperatorLink
@@ -30,15 +30,9 @@ SENT: list[tuple[str, dict[str, object]]] = [
 ]
 
 
-def _free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
-
-
 def test_link_refusals_are_recorded_with_the_loop_refusals(tmp_path: Path) -> None:
     description = shipped("hexapod")
-    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    endpoint = free_endpoint()
     path = tmp_path / "run.mcap"
     links = open_links(description, network=True, overrides=LinkOverrides(listen=(endpoint,)),
                        record=str(path), echo_log=False)

@@ -3,12 +3,12 @@ a running service on simulated motors, an operator over Zenoh on loopback."""
 
 from __future__ import annotations
 
-import socket
 import threading
 import time
 from typing import Any
 
 import pytest
+from loopback import free_endpoint
 from mitservice import mit_quadruped
 
 from firmware_host.link import OperatorConfig, OperatorLink, RobotView
@@ -18,12 +18,6 @@ from firmware_host.modes import Mode
 from firmware_host.runner import open_links
 from firmware_host.service import Service, walk_when_standing
 from firmware_host.verbs.watch import WATCHED_STREAMS, render
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _until(feed: RobotFeed, done: Any, timeout: float = 30.0) -> RobotView:
@@ -38,7 +32,7 @@ def _until(feed: RobotFeed, done: Any, timeout: float = 30.0) -> RobotView:
 
 @pytest.mark.slow
 def test_a_watch_started_after_an_estop_shows_the_faults_until_clear() -> None:
-    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    endpoint = free_endpoint()
     estopped, finished = threading.Event(), threading.Event()
     seen: dict[str, Any] = {}
 

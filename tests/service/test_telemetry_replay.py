@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import logging
-import socket
 import time
 from collections.abc import Iterator
 from dataclasses import replace
@@ -22,6 +21,7 @@ from typing import Any
 
 import pytest
 import zenoh
+from loopback import free_endpoint
 from simrun import shipped
 
 from controllers.gaits import gaits_for
@@ -40,13 +40,6 @@ TICK_STREAMS = ("joints", "imu", "cpg")
 # Faster than the 50 Hz loop, so that no tick is skipped by a stream's rate gate, live or
 # replayed (the replay keeps the recorded timing, give or take the machine's load).
 STREAM_HZ = 500.0
-
-
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        port: int = sock.getsockname()[1]
-        return port
 
 
 class Received:
@@ -89,7 +82,7 @@ def sessions() -> Iterator[list[Received]]:
 
 def _live(description: RobotDescription, path: Path, opened: list[Received]
           ) -> dict[str, list[dict[str, Any]]]:
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = free_endpoint()
     links = open_links(description, network=True, overrides=LinkOverrides(listen=(endpoint,)),
                        record=str(path), echo_log=False)
     try:
@@ -106,7 +99,7 @@ def _live(description: RobotDescription, path: Path, opened: list[Received]
 
 def _replayed(description: RobotDescription, path: Path, opened: list[Received]
               ) -> dict[str, list[dict[str, Any]]]:
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = free_endpoint()
     config = LinkConfig.from_description(description.zenoh, description.robot_id,
                                          LinkOverrides(listen=(endpoint,)),
                                          Path(description.source))
