@@ -71,12 +71,17 @@ def test_servo_that_stops_answering_is_reported_within_a_few_ticks(
 ) -> None:
     sim = make_sim(IDS)
     bus = make_bus(sim.port, joints_for(IDS), tick_period=PERIOD, echo=False, reply_timeout=TIMEOUT)
-    first = _tick_until(bus, lambda: all(h.responding for h in bus.health), 0)
+    # Every servo answering, and none with a miss in a row behind it: on a loaded host a
+    # pty's transfer can outlast the timeout, and such a miss is not the fault's.
+    first = _tick_until(
+        bus, lambda: all(h.responding and h.consecutive_missed == 0 for h in bus.health), 0
+    )
+    missed_before = _faulty(bus).replies_missed
     sim.inject(fault)
     held = _settled(sim.servo(FAULTY))  # the last move it heard completes
     ticks = _tick_until(bus, lambda: not _faulty(bus).responding, first) - first
     # Reported on the second miss in a row: its turn, then the immediate retry.
-    assert _faulty(bus).replies_missed == 2
+    assert _faulty(bus).replies_missed - missed_before == 2, _faulty(bus)
     assert ticks <= 10  # a few ticks; generous because this machine is shared
     run_ticks([bus], 5, PERIOD, first=first + ticks)
     # A delayed reply is read (and counted late) when it lands on a quiet wire. Ticks that
