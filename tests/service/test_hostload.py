@@ -22,6 +22,11 @@ from firmware_host import hostload
 from firmware_host.hostload import HostEvidence, HostLoad, describe, host_too_busy
 
 WINDOW = 0.1
+# The real-time tests run hogs at SCHED_FIFO 1 and pty round trips at 2.
+NEEDS_REAL_TIME = pytest.mark.skipif(
+    os.sched_get_priority_max(os.SCHED_FIFO) < 2 or os.geteuid() != 0,
+    reason="needs SCHED_FIFO (root)",
+)
 
 
 @pytest.mark.parametrize(
@@ -197,10 +202,7 @@ def _real_time_hogs(seconds: float) -> tuple[list[int], int]:
 
 
 @pytest.mark.exclusive
-@pytest.mark.skipif(
-    os.sched_get_priority_max(os.SCHED_FIFO) < 2 or os.geteuid() != 0,
-    reason="needs SCHED_FIFO (root)",
-)
+@NEEDS_REAL_TIME
 @pytest.mark.parametrize("starved", [False, True])
 def test_a_pty_between_real_time_processes_waits_on_a_kernel_worker(starved: bool) -> None:
     """Both ends of a pty at real-time priority, yet its bytes arrive only once a kernel
@@ -260,10 +262,7 @@ def _spinner_named(name: bytes) -> int:
 
 
 @pytest.mark.exclusive
-@pytest.mark.skipif(
-    os.sched_get_priority_max(os.SCHED_FIFO) < 1 or os.geteuid() != 0,
-    reason="needs SCHED_FIFO (root)",
-)
+@NEEDS_REAL_TIME
 def test_a_kernel_worker_started_within_the_window_counts_all_its_wait(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
